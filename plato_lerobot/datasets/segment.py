@@ -1,0 +1,734 @@
+"""Contact-based segmentation of raw play into PLATO interactions (``plato-segment``).
+
+PLATO trains on *interactions*: a pre-interaction stretch where the robot approaches an
+object, the contact itself, and the post-interaction stretch whose object states are the
+goals. This module finds them exactly as the released code does (reference spec §5.1):
+
+1. ``m_t = max(c_{t-3}, ..., c_{t+2})`` per episode (binary dilation, truncated at the
+   episode ends): gaps of <= 5 non-contact steps are bridged, a raw run [a, b] becomes
+   [a - 2, b + 3].
+2. Every run of ``m`` gives a tuple ``(start_k, cs_k, ce_k, end_k)``: ``start_k`` is the
+   previous run's ``ce`` (0 for the first), ``end_k`` the next run's ``cs`` (N for the last).
+   Tuples are formed over *all* runs, and only then are runs longer than
+   ``max_interaction_length`` (80 steps in 2D, 100 in 3D) dropped.
+
+The result is written as per-frame columns of a new LeRobotDataset (``features.py`` names
+them): smoothed contact, the interaction a frame belongs to, its phase and the episode-relative
+ranges a sampler needs, plus an ``observation.goal`` per frame so that any goal-conditioned
+LeRobot policy can read a goal without a custom sampler.
+
+The core is pure, vectorised numpy over the concatenated dataset: every function takes flat
+arrays plus ``offsets`` (shape ``(E + 1,)``; episode ``e`` owns frames
+``[offsets[e], offsets[e + 1])``), so tests feed it hand-made sequences. The LeRobot I/O, the
+summary and the CLI are a thin layer at the bottom of the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+from lerobot.datasets import LeRobotDataset, add_features, aggregate_stats, remove_feature, write_stats
+from lerobot.datasets.compute_stats import compute_episode_stats
+from lerobot.utils.constants import HF_LEROBOT_HOME
+from lerobot.utils.utils import flatten_dict
+from tqdm import tqdm
+
+from plato_lerobot.features import (
+    CONTACT,
+    CONTACT_SMOOTHED,
+    GOAL_END,
+    INTERACTION_END,
+    INTERACTION_INDEX,
+    INTERACTION_START,
+    OBS_ENV_STATE,
+    OBS_GOAL,
+    PHASE,
+    PHASE_INTERACTION,
+    PHASE_POST_INTERACTION,
+    PHASE_PRE_INTERACTION,
+    PHASE_UNASSIGNED,
+    PRE_START,
+    SEGMENTATION_COLUMNS,
+    segmentation_features,
+)
+
+logger = logging.getLogger(__name__)
+
+MAX_INTERACTION_LENGTH_2D = 80
+MAX_INTERACTION_LENGTH_3D = 100
+FALSE_CONTACT_MAX_LENGTH = 10  # raw steps (1 s): false contacts are short blips
+VELOCITY_NAMES = ("vx", "vy", "vz")
+POSITION_NAMES = ("x", "y", "z")
+
+
+# ======================================================================================
+# Pure core: numpy arrays + episode offsets in, numpy arrays out.
+# ======================================================================================
+
+
+@dataclass(frozen=True)
+class SegmentationParams:
+    """The knobs of spec §5.1. The defaults are the released code's Block2D values."""
+
+    dilate_before: int = 3  # m_t looks back this many steps ...
+    dilate_after: int = 2  # ... and ahead this many
+    max_interaction_length: int = MAX_INTERACTION_LENGTH_2D  # smoothed steps; longer runs are dropped
+
+
+@dataclass(frozen=True)
+class Runs:
+    """Runs of a boolean mask as interaction tuples, all indices *global* (dataset-wide frames).
+
+    Run ``k`` lies in episode ``episode[k]``; its pre-interaction is ``[start, cs)``, the
+    contact ``[cs, ce)`` and the post-interaction ``[ce, end)``.
+    """
+
+    episode: np.ndarray
+    start: np.ndarray
+    cs: np.ndarray
+    ce: np.ndarray
+    end: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.cs)
+
+    @property
+    def length(self) -> np.ndarray:
+        return self.ce - self.cs
+
+    def select(self, mask: np.ndarray) -> Runs:
+        return Runs(self.episode[mask], self.start[mask], self.cs[mask], self.ce[mask], self.end[mask])
+
+
+def episode_ids(offsets: np.ndarray) -> np.ndarray:
+    """Episode index of every frame, from the ``(E + 1,)`` offsets."""
+    return np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+
+
+def offsets_from_episode_index(episode_index: np.ndarray) -> np.ndarray:
+    """Offsets of a frame-ordered ``episode_index`` column; each episode must be contiguous."""
+    if len(episode_index) == 0:
+        return np.zeros(1, dtype=np.int64)
+    change = np.flatnonzero(np.diff(episode_index)) + 1
+    offsets = np.concatenate([[0], change, [len(episode_index)]]).astype(np.int64)
+    if len(np.unique(episode_index[offsets[:-1]])) != len(offsets) - 1:
+        raise ValueError("frames of an episode are not contiguous; cannot segment")
+    return offsets
+
+
+def smooth_contact(contact: np.ndarray, offsets: np.ndarray, before: int = 3, after: int = 2) -> np.ndarray:
+    """Binary dilation ``m_t = max(c_{t-before}, ..., c_{t+after})``, truncated at episode ends.
+
+    Implemented as a windowed count on one cumulative sum, so the whole dataset is smoothed
+    in a few array passes; the window is clipped to the frame's own episode.
+    """
+    contact = np.asarray(contact, dtype=bool).reshape(-1)
+    t = np.arange(len(contact))
+    episode = episode_ids(offsets)
+    lo = np.maximum(t - before, offsets[:-1][episode])
+    hi = np.minimum(t + after, offsets[1:][episode] - 1)
+    csum = np.concatenate([[0], np.cumsum(contact, dtype=np.int64)])
+    return csum[hi + 1] - csum[lo] > 0
+
+
+def find_runs(mask: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(first, stop)`` global indices of the True runs of ``mask``; no run crosses an episode.
+
+    ``stop`` is exclusive, so a run that reaches the end of its episode has ``stop = offsets[e+1]``.
+    """
+    mask = np.asarray(mask, dtype=bool).reshape(-1)
+    n = len(mask)
+    is_first = np.zeros(n, dtype=bool)
+    is_first[offsets[:-1][offsets[:-1] < n]] = True
+    is_last = np.zeros(n, dtype=bool)
+    is_last[offsets[1:][offsets[1:] > 0] - 1] = True
+    prev_off = np.concatenate([[False], ~mask[:-1]]) | is_first
+    next_off = np.concatenate([~mask[1:], [False]]) | is_last
+    return np.flatnonzero(mask & prev_off), np.flatnonzero(mask & next_off) + 1
+
+
+def interaction_tuples(mask: np.ndarray, offsets: np.ndarray) -> Runs:
+    """Every run of the smoothed contact as ``(start, cs, ce, end)`` (spec §5.1 step 4).
+
+    Tuples are built over all runs, before any filtering: a dropped run still bounds its
+    neighbours' pre- and post-interaction.
+    """
+    cs, ce = find_runs(mask, offsets)
+    episode = episode_ids(offsets)[cs] if len(cs) else np.zeros(0, dtype=np.int64)
+    same_as_prev = np.concatenate([[False], episode[1:] == episode[:-1]])
+    same_as_next = np.concatenate([episode[:-1] == episode[1:], [False]])
+    start = np.where(same_as_prev, np.roll(ce, 1), offsets[:-1][episode])
+    end = np.where(same_as_next, np.roll(cs, -1), offsets[1:][episode])
+    return Runs(episode, start, cs, ce, end)
+
+
+def keep_runs(runs: Runs, max_interaction_length: int) -> np.ndarray:
+    """Spec §5.1 step 5: keep runs of smoothed length <= the limit (no limit on the tuple)."""
+    return runs.length <= max_interaction_length
+
+
+def frame_columns(kept: Runs, offsets: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-frame segmentation columns (1-D int64, episode-relative ranges) from kept interactions.
+
+    The kept tuples' ``[start, ce)`` ranges are disjoint, so each frame is owned by at most
+    one interaction; ownership is painted with a difference array and one cumulative sum.
+    Phase-0 frames carry the index of the interaction they lead to, so a sampler can list
+    unique interactions from the phase 0 and 1 frames alike. Frames after the episode's last
+    kept interaction are phase 2; frames owned by nobody before it lie around a dropped
+    over-long run and are ``PHASE_UNASSIGNED``.
+    """
+    n = int(offsets[-1])
+    k = np.arange(len(kept), dtype=np.int64)
+    delta = np.zeros(n + 1, dtype=np.int64)
+    delta[kept.start] += k + 1
+    delta[kept.ce] -= k + 1
+    owner = np.cumsum(delta[:n]) - 1
+    owned = owner >= 0
+    own = np.where(owned, owner, 0)  # safe gather index; masked below
+
+    t = np.arange(n, dtype=np.int64)
+    episode = episode_ids(offsets)
+    ep_start = offsets[:-1][episode]
+
+    last_ce = offsets[:-1].astype(np.int64)  # no kept interaction: the whole episode is phase 2
+    if len(kept):
+        is_last = np.concatenate([kept.episode[1:] != kept.episode[:-1], [True]])
+        last_ce[kept.episode[is_last]] = kept.ce[is_last]
+
+    phase = np.where(t >= last_ce[episode], PHASE_POST_INTERACTION, PHASE_UNASSIGNED)
+    if len(kept):
+        phase = np.where(owned, np.where(t < kept.cs[own], PHASE_PRE_INTERACTION, PHASE_INTERACTION), phase)
+
+    def owned_range(values: np.ndarray) -> np.ndarray:
+        if not len(kept):
+            return np.full(n, -1, dtype=np.int64)
+        return np.where(owned, values[own] - ep_start, -1)
+
+    return {
+        INTERACTION_INDEX: owner,
+        PHASE: phase.astype(np.int64),
+        INTERACTION_START: owned_range(kept.cs),
+        INTERACTION_END: owned_range(kept.ce),
+        PRE_START: owned_range(kept.start),
+        GOAL_END: owned_range(kept.end),
+    }
+
+
+def sample_goal_indices(
+    interaction_index: np.ndarray,
+    kept: Runs,
+    offsets: np.ndarray,
+    rng: np.random.Generator,
+    per_interaction: bool = False,
+) -> np.ndarray:
+    """Global frame index of each frame's goal object state.
+
+    Frames of interaction ``k`` (phase 0 and 1) get an index uniform in its post-interaction
+    ``[ce_k, end_k)`` (paper semantics: the goal is a state reached after the contact); when
+    that range is empty (the episode ends in contact) the episode's last frame. All other
+    frames get their episode's last frame. ``per_interaction`` draws one goal per interaction,
+    shared by all its frames (consistent across an observation window); otherwise every frame
+    draws its own (more goal diversity per interaction).
+    """
+    episode_last = offsets[1:][episode_ids(offsets)] - 1
+    goal = episode_last.copy()
+    owned = interaction_index >= 0
+    if not len(kept) or not owned.any():
+        return goal
+    own = interaction_index[owned]
+    u = rng.random(len(kept))[own] if per_interaction else rng.random(int(owned.sum()))
+    span = (kept.end - kept.ce)[own]
+    drawn = kept.ce[own] + np.floor(u * span).astype(np.int64)
+    goal[owned] = np.where(span > 0, drawn, episode_last[owned])
+    return goal
+
+
+def inject_false_contacts(
+    contact: np.ndarray,
+    offsets: np.ndarray,
+    percent: float,
+    params: SegmentationParams,
+    rng: np.random.Generator,
+    max_length: int = FALSE_CONTACT_MAX_LENGTH,
+) -> tuple[np.ndarray, int]:
+    """Add raw false-positive contact runs so that ``percent`` % of kept interactions are false.
+
+    For the paper's FC ablation. With K true kept interactions we add F = round(P K / (100 - P))
+    runs. Each one must become its own kept interaction: it is placed inside a raw stretch whose
+    smoothed contact is off, with enough clearance that its dilation neither touches a real
+    run nor another false one. The free stretches are cut into slots of ``max_length`` steps
+    plus that clearance, F slots are drawn without replacement, and each gets one run whose
+    length is resampled from the dataset's own raw contact runs (clipped to ``max_length``).
+    Returns the new raw contact and the number injected (fewer than F, with a warning, when
+    the free space runs out).
+    """
+    if not 0 <= percent < 100:
+        raise ValueError(f"--false-contact must be in [0, 100), got {percent}")
+    contact = np.asarray(contact, dtype=bool).reshape(-1)
+    before, after = params.dilate_before, params.dilate_after
+    smoothed = smooth_contact(contact, offsets, before, after)
+    runs = interaction_tuples(smoothed, offsets)
+    n_true = int(keep_runs(runs, params.max_interaction_length).sum())
+    n_wanted = int(round(percent * n_true / (100.0 - percent)))
+    if n_wanted == 0:
+        return contact.copy(), 0
+
+    longest = min(max_length, params.max_interaction_length - before - after)
+    if longest < 1:
+        raise ValueError("max_interaction_length leaves no room for a false contact run")
+    # A raw run [a, b] dilates to [a - after, b + before]; at least one smoothed-off frame
+    # must separate it from its neighbours, real or false.
+    clearance = before + after + 1
+    slot = longest + clearance
+    zero_first, zero_stop = find_runs(~smoothed, offsets)
+    zero_episode = episode_ids(offsets)[zero_first]
+    lo = np.where(zero_first > offsets[:-1][zero_episode], zero_first + after + 1, zero_first)
+    hi = np.where(zero_stop < offsets[1:][zero_episode], zero_stop - before - 2, zero_stop - 1)
+    n_slots = np.maximum(0, (hi - lo + 1 + clearance) // slot)
+    total = int(n_slots.sum())
+    n_injected = min(n_wanted, total)
+    if n_injected < n_wanted:
+        logger.warning("room for only %d of %d false contact runs", n_injected, n_wanted)
+    if n_injected == 0:
+        return contact.copy(), 0
+
+    chosen = np.sort(rng.choice(total, size=n_injected, replace=False))
+    stretch = np.searchsorted(np.cumsum(n_slots), chosen, side="right")
+    slot_in_stretch = chosen - (np.cumsum(n_slots) - n_slots)[stretch]
+    raw_first, raw_stop = find_runs(contact, offsets)
+    lengths = np.clip(rng.choice(raw_stop - raw_first, size=n_injected), 1, longest)
+    first = lo[stretch] + slot_in_stretch * slot + rng.integers(0, longest - lengths + 1)
+
+    delta = np.zeros(len(contact) + 1, dtype=np.int64)
+    delta[first] += 1
+    delta[first + lengths] -= 1
+    return contact | (np.cumsum(delta[:-1]) > 0), n_injected
+
+
+def motion_dims(names: list[str] | None, width: int) -> tuple[np.ndarray, bool]:
+    """Which object-state columns measure motion, and whether they are velocities.
+
+    Velocity columns (``vx, vy, vz``) are used directly; failing those, position columns
+    (``x, y, z``) are differenced; failing names, every column is differenced.
+    """
+    names = list(names or [])
+    velocity = [i for i, name in enumerate(names) if name in VELOCITY_NAMES]
+    if velocity:
+        return np.array(velocity), True
+    position = [i for i, name in enumerate(names) if name in POSITION_NAMES]
+    return (np.array(position) if position else np.arange(width)), False
+
+
+def motion_contact(
+    env_state: np.ndarray,
+    offsets: np.ndarray,
+    threshold: float,
+    names: list[str] | None = None,
+    fps: float = 10.0,
+) -> np.ndarray:
+    """Raw "contact" bit for datasets without one: the object moves faster than ``threshold``.
+
+    Speed is the norm of the velocity columns, or of the pose change between consecutive
+    frames times ``fps`` (units per second either way; 0 on an episode's first frame).
+    """
+    env_state = np.asarray(env_state, dtype=np.float64)
+    dims, is_velocity = motion_dims(names, env_state.shape[1])
+    part = env_state[:, dims]
+    if is_velocity:
+        speed = np.linalg.norm(part, axis=1)
+    else:
+        step = np.diff(part, axis=0, prepend=part[:1])
+        speed = np.linalg.norm(step, axis=1) * fps
+        speed[offsets[:-1][offsets[:-1] < len(speed)]] = 0.0
+    return speed > threshold
+
+
+@dataclass
+class Segmentation:
+    """Everything the transform computes; ``columns`` holds the per-frame output columns."""
+
+    contact: np.ndarray  # raw bit actually segmented (false contacts included)
+    runs: Runs  # every smoothed run
+    kept_mask: np.ndarray  # which of ``runs`` are interactions
+    columns: dict[str, np.ndarray]  # CONTACT_SMOOTHED and the int64 columns, 1-D
+    goal_index: np.ndarray  # global frame index of each frame's goal state
+
+    @property
+    def interactions(self) -> Runs:
+        return self.runs.select(self.kept_mask)
+
+
+def segment(
+    contact: np.ndarray,
+    offsets: np.ndarray,
+    params: SegmentationParams,
+    rng: np.random.Generator,
+    goal_per_interaction: bool = False,
+) -> Segmentation:
+    """Smooth, find and filter interactions, paint the per-frame columns and draw goals."""
+    smoothed = smooth_contact(contact, offsets, params.dilate_before, params.dilate_after)
+    runs = interaction_tuples(smoothed, offsets)
+    kept_mask = keep_runs(runs, params.max_interaction_length)
+    kept = runs.select(kept_mask)
+    columns = {CONTACT_SMOOTHED: smoothed, **frame_columns(kept, offsets)}
+    goal_index = sample_goal_indices(columns[INTERACTION_INDEX], kept, offsets, rng, goal_per_interaction)
+    return Segmentation(np.asarray(contact, dtype=bool).reshape(-1), runs, kept_mask, columns, goal_index)
+
+
+class SegmentationError(ValueError):
+    """A dataset that cannot be segmented; the message says why and what to try."""
+
+
+def check_interactions(result: Segmentation, offsets: np.ndarray, params: SegmentationParams, source: str = "contact") -> None:
+    """Raise ``SegmentationError`` with the statistics that explain an empty segmentation."""
+    if result.kept_mask.any():
+        return
+    n_frames, n_episodes = int(offsets[-1]), len(offsets) - 1
+    n_runs = len(result.runs)
+    n_long = int((~result.kept_mask).sum())
+    raw_fraction = float(result.contact.mean()) if n_frames else 0.0
+    raise SegmentationError(
+        f"no interaction found in {n_frames} frames, {n_episodes} episodes: "
+        f"raw {source} fraction {raw_fraction:.4f}, runs found: {n_runs}, "
+        f"dropped as too long: {n_long} (limit {params.max_interaction_length} smoothed steps, "
+        f"longest run {int(result.runs.length.max()) if n_runs else 0}). "
+        "Check the contact signal, raise --max-interaction-length, or adjust --motion-threshold with --from-motion."
+    )
+
+
+# ======================================================================================
+# LeRobot I/O: read the raw columns, write a new dataset with the segmentation added.
+# ======================================================================================
+
+
+@dataclass
+class RawPlay:
+    """The columns of a raw play dataset the transform needs, as flat numpy arrays."""
+
+    offsets: np.ndarray
+    episode_index: np.ndarray  # episode_index value of each episode in ``offsets`` order
+    env_state: np.ndarray
+    env_state_names: list[str] | None
+    contact: np.ndarray | None  # None when the dataset has no contact column
+    fps: float
+
+
+def arrow_column(dataset: LeRobotDataset, key: str) -> np.ndarray:
+    """One column of the loaded dataset as numpy, straight from the memory-mapped Arrow table.
+
+    LeRobot stores shape-(1,) features as scalars and vectors as fixed-size lists; flattening
+    the Arrow list avoids materialising one Python object per frame.
+    """
+    column = dataset.hf_dataset.data.column(key).combine_chunks()
+    if pa.types.is_fixed_size_list(column.type):
+        return column.flatten().to_numpy(zero_copy_only=False).reshape(len(column), column.type.list_size)
+    return column.to_numpy(zero_copy_only=False)
+
+
+def read_raw_play(dataset: LeRobotDataset, from_motion: bool) -> RawPlay:
+    """Episode offsets, object states and (unless ``from_motion``) the raw contact bit."""
+    features = dataset.meta.features
+    if OBS_ENV_STATE not in features:
+        raise SegmentationError(f"dataset has no '{OBS_ENV_STATE}' column: goals cannot be drawn")
+    if not from_motion and CONTACT not in features:
+        raise SegmentationError(
+            f"dataset has no '{CONTACT}' column; pass --from-motion (with --motion-threshold) "
+            "to segment by object motion instead"
+        )
+    index = arrow_column(dataset, "index")
+    if np.any(np.diff(index) <= 0):
+        raise SegmentationError("frames are not stored in increasing 'index' order")
+    episode = arrow_column(dataset, "episode_index")
+    offsets = offsets_from_episode_index(episode)
+    return RawPlay(
+        offsets=offsets,
+        episode_index=episode[offsets[:-1]],
+        env_state=arrow_column(dataset, OBS_ENV_STATE).astype(np.float32, copy=False),
+        env_state_names=features[OBS_ENV_STATE].get("names"),
+        contact=None if from_motion else arrow_column(dataset, CONTACT).astype(bool).reshape(-1),
+        fps=float(dataset.meta.fps),
+    )
+
+
+def output_features(result: Segmentation, raw: RawPlay) -> dict[str, tuple[np.ndarray, dict]]:
+    """The new columns in ``dataset_tools.modify_features``'s ``{key: (values, info)}`` form."""
+    info = segmentation_features()
+    goal_info = {"dtype": "float32", "shape": (raw.env_state.shape[1],), "names": raw.env_state_names}
+    columns = {key: (result.columns[key], info[key]) for key in SEGMENTATION_COLUMNS}
+    columns[OBS_GOAL] = (raw.env_state[result.goal_index], goal_info)
+    return columns
+
+
+def episode_stats(columns: dict[str, tuple[np.ndarray, dict]], offsets: np.ndarray) -> list[dict]:
+    """Per-episode statistics of the new columns with LeRobot's own ``compute_episode_stats``.
+
+    The recorder computes stats the same way (per episode, then ``aggregate_stats``), so the
+    new columns get exactly the numbers ``recompute_stats`` would give them.
+    """
+    features = {key: info for key, (_, info) in columns.items()}
+    stats = []
+    for e in tqdm(range(len(offsets) - 1), desc="Statistics", unit="episode", leave=False):
+        lo, hi = offsets[e], offsets[e + 1]
+        stats.append(compute_episode_stats({key: values[lo:hi] for key, (values, _) in columns.items()}, features))
+    return stats
+
+
+def write_episode_stats(root: Path, per_episode: list[dict], episode_index: np.ndarray) -> None:
+    """Add the new columns' per-episode stats to ``meta/episodes`` (``stats/<key>/<stat>``).
+
+    ``modify_features`` copies the episode metadata unchanged, and LeRobot's
+    ``delete_episodes`` / ``split_dataset`` rebuild ``stats.json`` from these per-episode
+    entries: without them a split of the segmented dataset would silently lose the stats of
+    the new columns.
+    """
+    position = {int(e): i for i, e in enumerate(episode_index)}
+    for path in sorted((root / "meta" / "episodes").glob("*/*.parquet")):
+        table = pq.read_table(path)
+        rows = [per_episode[position[int(e)]] for e in table.column("episode_index").to_numpy()]
+        for name, value in flatten_dict({"stats": rows[0]}).items():
+            _, key, stat = name.split("/")
+            item = pa.int64() if stat == "count" else pa.float64()
+            values = [np.asarray(row[key][stat]).reshape(-1).tolist() for row in rows]
+            if name in table.column_names:
+                table = table.drop_columns(name)
+            table = table.append_column(name, pa.array(values, type=pa.list_(item)))
+        pq.write_table(table, path)
+
+
+def write_segmented(
+    dataset: LeRobotDataset,
+    columns: dict[str, tuple[np.ndarray, dict]],
+    raw: RawPlay,
+    output: Path,
+    repo_id: str,
+) -> LeRobotDataset:
+    """A new dataset = the input + ``columns``, with stats for every column.
+
+    The copy (data, videos, episode metadata) is LeRobot's ``modify_features``; columns of
+    an earlier segmentation are replaced. It leaves the new columns without stats, so they
+    are computed here and written through ``write_stats`` and the episode metadata.
+    """
+    replaced = [key for key in columns if key in dataset.meta.features]
+    if replaced:
+        # modify_features refuses to add a key the source has, even one it is told to remove.
+        logger.info("replacing the columns of an earlier segmentation: %s", replaced)
+        stripped = output.with_name(output.name + ".unsegmented")
+        dataset = remove_feature(dataset, replaced, output_dir=stripped, repo_id=repo_id)
+    try:
+        new = add_features(dataset, columns, output_dir=output, repo_id=repo_id)
+    finally:
+        if replaced:
+            shutil.rmtree(stripped, ignore_errors=True)
+    per_episode = episode_stats(columns, raw.offsets)
+    stats = dict(new.meta.stats or {})
+    stats.update(aggregate_stats(per_episode))
+    write_stats(stats, new.root)
+    new.meta.stats = stats
+    write_episode_stats(new.root, per_episode, raw.episode_index)
+    return new
+
+
+# ======================================================================================
+# Summary, timeline plot and CLI.
+# ======================================================================================
+
+
+def text_histogram(values: np.ndarray, edges: np.ndarray, width: int = 40) -> list[str]:
+    """One line per bin ``[lo, hi)``: range, bar, count."""
+    counts, _ = np.histogram(values, bins=edges)
+    scale = width / max(1, counts.max(initial=0))
+    return [
+        f"  {int(lo):>4d}-{int(hi) - 1:<4d} {'#' * int(np.ceil(c * scale)):<{width}s} {c}"
+        for lo, hi, c in zip(edges[:-1], edges[1:], counts, strict=True)
+    ]
+
+
+def summary(result: Segmentation, offsets: np.ndarray, params: SegmentationParams, n_false: int) -> str:
+    """Human-readable account of what the segmentation found."""
+    kept = result.interactions
+    n_frames, n_episodes = int(offsets[-1]), len(offsets) - 1
+    per_episode = np.bincount(kept.episode, minlength=n_episodes)
+    phase = result.columns[PHASE]
+    fractions = {
+        name: float(np.mean(phase == value))
+        for name, value in (
+            ("pre", PHASE_PRE_INTERACTION),
+            ("interaction", PHASE_INTERACTION),
+            ("post", PHASE_POST_INTERACTION),
+            ("unassigned", PHASE_UNASSIGNED),
+        )
+    }
+    limit = params.max_interaction_length
+    edges = np.unique(np.concatenate([np.arange(1, limit + 1, 10), [limit + 1]]))
+    lines = [
+        f"{n_frames} frames in {n_episodes} episodes, raw contact {result.contact.mean():.1%} of frames",
+        f"{len(result.runs)} smoothed runs, {int((~result.kept_mask).sum())} dropped as longer than {limit} "
+        f"steps -> {len(kept)} interactions ({n_false} of them injected false contacts)",
+        f"interactions per episode: mean {per_episode.mean():.2f}, min {per_episode.min()}, "
+        f"max {per_episode.max()}; episodes without any: {int((per_episode == 0).sum())}",
+        "frames per phase: " + ", ".join(f"{name} {value:.1%}" for name, value in fractions.items()),
+        f"frames in interaction (phase 1): {fractions['interaction']:.1%}",
+        "interaction length histogram (smoothed steps):",
+        *text_histogram(kept.length, edges),
+    ]
+    return "\n".join(lines)
+
+
+def plot_timeline(
+    result: Segmentation, recorded_contact: np.ndarray | None, offsets: np.ndarray, episode: int, path: Path
+) -> None:
+    """PNG of one episode: raw contact, smoothed contact, phase and interaction ids over time.
+
+    Uses a bare ``Figure`` (no pyplot) so it works without a display and leaves the global
+    matplotlib state alone.
+    """
+    from matplotlib.figure import Figure
+
+    lo, hi = offsets[episode], offsets[episode + 1]
+    t = np.arange(hi - lo)
+    fig = Figure(figsize=(12, 6), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    raw = result.contact[lo:hi]
+    axes[0].step(t, raw, where="post", color="tab:red", label="segmented")
+    if recorded_contact is not None and not np.array_equal(recorded_contact[lo:hi], raw):
+        axes[0].step(t, recorded_contact[lo:hi], where="post", color="black", label="recorded")
+        axes[0].legend(loc="upper right")
+    axes[0].set_ylabel("raw contact")
+    axes[1].step(t, result.columns[CONTACT_SMOOTHED][lo:hi], where="post", color="tab:orange")
+    axes[1].set_ylabel("smoothed")
+    axes[2].step(t, result.columns[PHASE][lo:hi], where="post", color="tab:blue")
+    axes[2].set_yticks([-1, 0, 1, 2], ["unassigned", "pre", "interaction", "post"])
+    axes[2].set_ylabel("phase")
+    index = result.columns[INTERACTION_INDEX][lo:hi]
+    axes[3].step(t, index, where="post", color="tab:green")
+    for k in np.unique(index[index >= 0]):
+        span = t[index == k]
+        axes[3].axvspan(span[0], span[-1] + 1, alpha=0.15, color=f"C{k % 10}")
+        axes[3].text((span[0] + span[-1] + 1) / 2, k, str(k), ha="center", va="bottom", fontsize=8)
+    axes[3].set_ylabel("interaction")
+    axes[3].set_xlabel("frame index")
+    for ax in axes[:2]:
+        ax.set_yticks([0, 1])
+    fig.suptitle(f"episode {episode}: {len(np.unique(index[index >= 0]))} interactions")
+    fig.savefig(path, dpi=100)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="plato-segment",
+        description="Segment raw play into PLATO interactions (contact smoothing of the released code) "
+        "and write a new LeRobotDataset with per-frame phase, interaction ranges and goals.",
+    )
+    parser.add_argument("--input", type=Path, help="root folder of the raw play dataset")
+    parser.add_argument("--input-repo-id", help="repo id of the input (a Hub id when --input is not given)")
+    parser.add_argument("--output", type=Path, help="root of the new dataset (default $HF_LEROBOT_HOME/<repo id>)")
+    parser.add_argument("--output-repo-id", help="repo id of the new dataset (default <input repo id>_segmented)")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing --output folder")
+    parser.add_argument(
+        "--max-interaction-length",
+        type=int,
+        default=MAX_INTERACTION_LENGTH_2D,
+        help=f"drop smoothed runs longer than this many steps ({MAX_INTERACTION_LENGTH_2D} for 2D worlds, "
+        f"{MAX_INTERACTION_LENGTH_3D} for the 3D ones)",
+    )
+    parser.add_argument("--dilate-before", type=int, default=3, help="m_t looks this many steps back")
+    parser.add_argument("--dilate-after", type=int, default=2, help="m_t looks this many steps ahead")
+    parser.add_argument("--seed", type=int, default=0, help="seed of goal sampling and false contacts")
+    parser.add_argument(
+        "--goal-per-interaction",
+        action="store_true",
+        help="draw one goal per interaction, shared by its frames (default: one draw per frame)",
+    )
+    parser.add_argument(
+        "--false-contact", type=float, default=0.0, metavar="P", help="make P %% of the interactions false contacts"
+    )
+    parser.add_argument("--from-motion", action="store_true", help="derive contact from object motion")
+    parser.add_argument(
+        "--motion-threshold",
+        type=float,
+        default=1.0,
+        help="object speed (environment_state units per second; Block2D px/s) that counts as motion",
+    )
+    parser.add_argument("--plot-timeline", type=int, metavar="EPISODE", help="plot one episode's segmentation")
+    parser.add_argument("--plot-path", type=Path, help="PNG path of the plot (default timeline_episode_<E>.png)")
+    return parser
+
+
+def resolve_paths(args: argparse.Namespace, parser: argparse.ArgumentParser) -> tuple[str, str, Path]:
+    """Input repo id, output repo id and output root, with the defaults LeRobot users expect."""
+    if args.input is None and args.input_repo_id is None:
+        parser.error("give --input DIR (a local dataset) or --input-repo-id ID (a Hub dataset)")
+    input_repo_id = args.input_repo_id or f"local/{args.input.resolve().name}"
+    output_repo_id = args.output_repo_id or f"{input_repo_id}_segmented"
+    output = args.output or HF_LEROBOT_HOME / output_repo_id
+    if args.input is not None and output.resolve() == args.input.resolve():
+        parser.error("--output must differ from --input: the input is never modified")
+    if output.exists() and not args.overwrite:
+        parser.error(f"{output} exists; pass --overwrite to replace it")
+    return input_repo_id, output_repo_id, output
+
+
+def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, output: Path) -> LeRobotDataset:
+    """Load, segment, write and report; raises ``SegmentationError`` on unusable input."""
+    started = time.perf_counter()
+    dataset = LeRobotDataset(input_repo_id, root=args.input)
+    raw = read_raw_play(dataset, args.from_motion)
+    plot_episode = None
+    if args.plot_timeline is not None:
+        matches = np.flatnonzero(raw.episode_index == args.plot_timeline)
+        if not len(matches):
+            raise SegmentationError(f"--plot-timeline {args.plot_timeline}: no such episode")
+        plot_episode = int(matches[0])
+    params = SegmentationParams(args.dilate_before, args.dilate_after, args.max_interaction_length)
+    rng = np.random.default_rng(args.seed)
+
+    transform_started = time.perf_counter()
+    if args.from_motion:
+        contact = motion_contact(raw.env_state, raw.offsets, args.motion_threshold, raw.env_state_names, raw.fps)
+    else:
+        contact = raw.contact
+    contact, n_false = inject_false_contacts(contact, raw.offsets, args.false_contact, params, rng)
+    result = segment(contact, raw.offsets, params, rng, args.goal_per_interaction)
+    check_interactions(result, raw.offsets, params, source="motion" if args.from_motion else "contact")
+    columns = output_features(result, raw)
+    transform_s = time.perf_counter() - transform_started
+
+    if output.exists():  # --overwrite, checked by resolve_paths
+        shutil.rmtree(output)
+    new = write_segmented(dataset, columns, raw, output, output_repo_id)
+    total_s = time.perf_counter() - started
+    n_frames = int(raw.offsets[-1])
+    print(f"plato-segment: {input_repo_id} -> {output_repo_id} at {output}")
+    print(summary(result, raw.offsets, params, n_false))
+    print(
+        f"throughput: transform {n_frames / transform_s:,.0f} frames/s ({transform_s:.3f} s), "
+        f"end to end {n_frames / total_s:,.0f} frames/s ({total_s:.1f} s)"
+    )
+    if plot_episode is not None:
+        path = args.plot_path or Path(f"timeline_episode_{args.plot_timeline}.png")
+        plot_timeline(result, raw.contact, raw.offsets, plot_episode, path)
+        print(f"timeline of episode {args.plot_timeline} written to {path}")
+    return new
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
+    input_repo_id, output_repo_id, output = resolve_paths(args, parser)
+    try:
+        run(args, input_repo_id, output_repo_id, output)
+    except SegmentationError as error:
+        parser.exit(2, f"plato-segment: error: {error}\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,65 @@
+"""The scripted play demonstrator: chains randomised primitives without resets (spec §4.1).
+
+An episode is one env reset. The demonstrator draws how many primitives to chain (3-5), and
+before each one looks at the current scene, lists the feasible primitives, draws one kind
+(push, pull, tip, ...) uniformly, then one of its feasible sides, and its random parameters, and runs it (reach,
+act, wait, retreat) until it finishes or times out. The episode ends when the chain is done
+or nothing is feasible. Keyboard play exposes the same ``reset`` / ``act`` / ``task`` interface,
+so the recorder writes both the same way.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+import numpy as np
+
+from plato_lerobot.play import block2d_primitives
+
+# world name -> its primitive library (Scene, feasible_choices, make_primitive)
+PRIMITIVE_LIBRARIES: dict[str, ModuleType] = {"block2d": block2d_primitives}
+CHAIN_LENGTH = (3, 6)  # randint range: 3-5 primitives per episode
+
+
+class ScriptedPlay:
+    """Scripted play for one world; ``act`` returns None when the episode is over."""
+
+    def __init__(self, world: str, rng: np.random.Generator, chain_length: tuple[int, int] = CHAIN_LENGTH):
+        if world not in PRIMITIVE_LIBRARIES:
+            raise ValueError(f"No scripted primitives for world {world!r}; known: {sorted(PRIMITIVE_LIBRARIES)}.")
+        self.library = PRIMITIVE_LIBRARIES[world]
+        self.rng = rng
+        self.chain_length = chain_length
+        self.primitive = None
+        self.remaining = 0
+
+    @property
+    def task(self) -> str:
+        """Name of the primitive being executed: the LeRobot ``task`` string of the frame."""
+        return self.primitive.name if self.primitive is not None else "idle"
+
+    def reset(self, obs: dict) -> None:
+        self.remaining = int(self.rng.integers(*self.chain_length))
+        self.primitive = None
+
+    def act(self, obs: dict) -> np.ndarray | None:
+        scene = self.library.Scene.from_obs(obs)
+        while True:
+            if self.primitive is not None:
+                action = self.primitive.act(scene)
+                if action is not None:
+                    return action
+                self.primitive = None
+            if self.remaining == 0 or not self._start_next(scene):
+                return None
+
+    def _start_next(self, scene) -> bool:
+        choices = self.library.feasible_choices(scene)
+        if not choices:
+            return False
+        kinds = sorted({c.kind for c in choices})
+        kind = kinds[self.rng.integers(len(kinds))]
+        sides = [c for c in choices if c.kind == kind]
+        self.primitive = self.library.make_primitive(scene, sides[self.rng.integers(len(sides))], self.rng)
+        self.remaining -= 1
+        return True

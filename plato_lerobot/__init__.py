@@ -6,3 +6,4 @@ is the only import side effect, and it stays light (no torch models, no physics 
 
 from plato_lerobot import envs  # noqa: F401  (gymnasium ids)
 from plato_lerobot.envs import lerobot_envs  # noqa: F401  (LeRobot env types)
+from plato_lerobot.policies import configs as _policy_configs  # noqa: F401  (LeRobot policy types)

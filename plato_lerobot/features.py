@@ -37,7 +37,8 @@ CONTACT = "contact"  # bool (1,): robot touches or tethers a task object / drawe
 # All range columns are *episode-relative* frame indices (like LeRobot's ``frame_index``),
 # so they stay valid when a subset of episodes is loaded.
 CONTACT_SMOOTHED = "contact_smoothed"  # bool (1,): dilated contact, [t-3, t+2]
-INTERACTION_INDEX = "interaction_index"  # int64 (1,): dataset-wide id of the frame's interaction, -1 outside
+# int64 (1,): dataset-wide id 0..K-1 of the interaction a phase 0/1 frame leads to or is in, -1 otherwise
+INTERACTION_INDEX = "interaction_index"
 PHASE = "phase"  # int64 (1,): PHASE_* below
 INTERACTION_START = "interaction_start"  # int64 (1,): c_s of the frame's interaction (-1 if none)
 INTERACTION_END = "interaction_end"  # int64 (1,): c_e (exclusive) of the frame's interaction (-1 if none)

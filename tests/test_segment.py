@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
+from lerobot.datasets import LeRobotDataset, recompute_stats, split_dataset
 
 from plato_lerobot.datasets import segment as seg
 from plato_lerobot.features import (
@@ -118,7 +122,10 @@ def test_phase_around_a_dropped_run():
     contact = contact_from_runs(n, [(10, 14), (40, 115), (140, 144), (250, 330)])
     result = seg.segment(contact, np.array([0, n]), PARAMS, np.random.default_rng(0))
     assert [(int(s), int(e)) for s, e in zip(result.runs.cs, result.runs.ce, strict=True)] == [
-        (8, 18), (38, 119), (138, 148), (248, 334)
+        (8, 18),
+        (38, 119),
+        (138, 148),
+        (248, 334),
     ]
     assert result.kept_mask.tolist() == [True, False, True, False]
     phase = result.columns[PHASE]
@@ -272,3 +279,201 @@ def test_no_interaction_error_has_statistics():
     message = str(error.value)
     for fact in ("300 frames", "1 episodes", "runs found: 1", "dropped as too long: 1", "limit 80"):
         assert fact in message, message
+
+
+# --- plato-segment end to end on LeRobotDatasets -----------------------------------------
+
+RAW_FEATURES = {
+    OBS_STATE: vector_feature(["x", "y", "vx", "vy", "grab"]),
+    OBS_ENV_STATE: vector_feature(ENV_NAMES),
+    ACTION: vector_feature(["x", "y", "grab"]),
+    CONTACT: scalar_feature("bool"),
+}
+# Raw contact runs per episode: a normal one, one dropped as too long (81 smoothed steps) between
+# two kept ones, and one ending in contact.
+EPISODES = [
+    (60, [(10, 14), (30, 33)]),
+    (160, [(5, 8), (30, 105), (130, 134)]),
+    (40, [(20, 39)]),
+]
+
+
+def write_raw_dataset(root: Path, repo_id: str, episodes=EPISODES, features=RAW_FEATURES, video: bool = False):
+    """A tiny raw play LeRobotDataset; object velocity is non-zero exactly where contact is on."""
+    features = dict(features)
+    if video:
+        # 32 x 32: LeRobot's video encoder dies of SIGFPE on 16 x 16 frames
+        features["observation.image"] = {
+            "dtype": "video",
+            "shape": (32, 32, 3),
+            "names": ["height", "width", "channel"],
+        }
+    rng = np.random.default_rng(0)
+    dataset = LeRobotDataset.create(repo_id, fps=10, features=features, root=root, use_videos=video)
+    try:
+        for length, runs in episodes:
+            contact = contact_from_runs(length, runs)
+            for t in range(length):
+                env_state = rng.standard_normal(len(ENV_NAMES)).astype(np.float32)
+                env_state[2:4] = [3.0, 0.0] if contact[t] else [0.0, 0.0]
+                frame = {
+                    OBS_STATE: rng.standard_normal(5).astype(np.float32),
+                    OBS_ENV_STATE: env_state,
+                    ACTION: rng.standard_normal(3).astype(np.float32),
+                    "task": "push_left" if t < length // 2 else "lift",
+                }
+                if CONTACT in features:
+                    frame[CONTACT] = contact[t : t + 1]
+                if video:
+                    frame["observation.image"] = rng.integers(0, 255, (32, 32, 3), dtype=np.uint8)
+                dataset.add_frame(frame)
+            dataset.save_episode()
+    finally:
+        dataset.finalize()
+    return np.concatenate([contact_from_runs(n, runs) for n, runs in episodes])
+
+
+def tree_digest(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def run_cli(*args) -> str:
+    """``plato-segment ARGS`` in-process; returns what it printed."""
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        seg.main([str(arg) for arg in args])
+    return out.getvalue()
+
+
+@pytest.fixture(scope="module")
+def segmented(tmp_path_factory):
+    """Raw dataset -> ``plato-segment`` once for the module; the tests below inspect the result."""
+    tmp = tmp_path_factory.mktemp("segment")
+    raw_root, out_root = tmp / "raw", tmp / "out"
+    contact = write_raw_dataset(raw_root, "local/raw")
+    before = tree_digest(raw_root)
+    plot = tmp / "timeline.png"
+    printed = run_cli(
+        "--input", raw_root, "--input-repo-id", "local/raw", "--output", out_root, "--seed", 3,
+        "--plot-timeline", 1, "--plot-path", plot,
+    )  # fmt: skip
+    return {"raw": raw_root, "out": out_root, "contact": contact, "before": before, "plot": plot, "printed": printed}
+
+
+def test_end_to_end_columns_match_the_core(segmented):
+
+    out = LeRobotDataset("local/raw_segmented", root=segmented["out"])
+    raw = LeRobotDataset("local/raw", root=segmented["raw"])
+    assert tree_digest(segmented["raw"]) == segmented["before"]  # the input is never modified
+    for key, info in seg.segmentation_features().items():
+        assert out.meta.features[key]["dtype"] == info["dtype"]
+    assert out.meta.features[OBS_GOAL]["names"] == ENV_NAMES
+
+    offsets = np.array([0, 60, 220, 260])
+    expected = seg.segment(segmented["contact"], offsets, PARAMS, np.random.default_rng(3))
+    assert len(expected.interactions) == 5  # the over-long run of episode 1 is dropped
+    for key in SEGMENTATION_COLUMNS:
+        np.testing.assert_array_equal(seg.arrow_column(out, key), expected.columns[key], err_msg=key)
+    env_state = seg.arrow_column(raw, OBS_ENV_STATE)
+    np.testing.assert_array_equal(seg.arrow_column(out, OBS_GOAL), env_state[expected.goal_index])
+    for key in raw.meta.features:  # every input column survives unchanged
+        if key in raw.hf_dataset.column_names:
+            np.testing.assert_array_equal(seg.arrow_column(out, key), seg.arrow_column(raw, key), err_msg=key)
+
+    item = out[70]  # episode 1, frame 10: inside its first interaction
+    assert item[PHASE].item() == PHASE_INTERACTION and item[INTERACTION_INDEX].item() == 2
+    assert item[OBS_GOAL].shape == (len(ENV_NAMES),)
+    assert sum(1 for _ in out) == 260
+
+
+def test_end_to_end_stats_cover_every_column(segmented, tmp_path):
+
+    stats = json.loads((segmented["out"] / "meta" / "stats.json").read_text())
+    out = LeRobotDataset("local/raw_segmented", root=segmented["out"])
+    for key in (*SEGMENTATION_COLUMNS, OBS_GOAL):
+        values = seg.arrow_column(out, key).astype(np.float64).reshape(260, -1)
+        np.testing.assert_allclose(stats[key]["min"], values.min(0), err_msg=key)
+        np.testing.assert_allclose(stats[key]["max"], values.max(0), err_msg=key)
+        np.testing.assert_allclose(stats[key]["mean"], values.mean(0), rtol=1e-6, err_msg=key)
+        np.testing.assert_allclose(stats[key]["std"], values.std(0), rtol=1e-5, atol=1e-7, err_msg=key)
+        assert stats[key]["count"] == [260]
+
+    # LeRobot's own recompute_stats (on a copy) agrees on every statistic, quantiles included.
+    copy = tmp_path / "copy"
+    shutil.copytree(segmented["out"], copy)
+    recomputed = recompute_stats(LeRobotDataset("local/copy", root=copy)).meta.stats
+    for key in (*SEGMENTATION_COLUMNS, OBS_GOAL):
+        for stat, value in recomputed[key].items():
+            np.testing.assert_allclose(stats[key][stat], value, rtol=1e-6, atol=1e-9, err_msg=f"{key}/{stat}")
+
+    # The per-episode stats in meta/episodes let LeRobot's split rebuild stats for the new columns.
+    part = split_dataset(out, {"tail": [1, 2]}, output_dir=tmp_path / "split")["tail"]
+    phase = seg.arrow_column(out, PHASE)[60:]
+    assert part.meta.stats[PHASE]["count"].tolist() == [200]
+    np.testing.assert_allclose(part.meta.stats[PHASE]["mean"], [phase.mean()])
+
+
+def test_end_to_end_summary_and_plot(segmented):
+    printed = segmented["printed"]
+    assert "6 smoothed runs, 1 dropped as longer than 80 steps -> 5 interactions" in printed
+    assert "interactions per episode: mean 1.67, min 1, max 2" in printed
+    assert "frames in interaction" in printed and "throughput: transform" in printed
+    assert "timeline of episode 1" in printed
+    assert segmented["plot"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_summary_text():
+    contact, offsets = random_play(np.random.default_rng(0))
+    result = seg.segment(contact, offsets, PARAMS, np.random.default_rng(0))
+    text = seg.summary(result, offsets, PARAMS, n_false=2)
+    for fact in ("interactions per episode", "frames in interaction", "length histogram", "2 of them injected"):
+        assert fact in text
+
+
+def test_resegmenting_replaces_the_columns(segmented, tmp_path):
+    printed = run_cli(
+        "--input", segmented["out"], "--input-repo-id", "local/raw_segmented", "--output", tmp_path / "again",
+        "--max-interaction-length", 100, "--false-contact", 25,
+    )  # fmt: skip
+    assert "(2 of them injected false contacts)" in printed
+    again = LeRobotDataset("local/raw_segmented_segmented", root=tmp_path / "again")
+    index = seg.arrow_column(again, INTERACTION_INDEX)
+    assert index.max() + 1 == 8  # 6 real (the long run is kept at 100) + 2 false: 25 %
+    np.testing.assert_array_equal(seg.arrow_column(again, CONTACT), segmented["contact"])  # recorded contact kept
+
+
+def test_missing_contact_names_the_flag_and_from_motion_works(tmp_path, capsys):
+    features = {k: v for k, v in RAW_FEATURES.items() if k != CONTACT}
+    contact = write_raw_dataset(tmp_path / "raw", "local/nocontact", features=features)
+    with pytest.raises(SystemExit) as error:
+        run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out")
+    assert error.value.code == 2 and "--from-motion" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+    run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out", "--from-motion")
+    out = LeRobotDataset("local/raw_segmented", root=tmp_path / "out")
+    expected = seg.segment(contact, np.array([0, 60, 220, 260]), PARAMS, np.random.default_rng(0))
+    np.testing.assert_array_equal(seg.arrow_column(out, PHASE), expected.columns[PHASE])
+
+    with pytest.raises(SystemExit):  # an existing output is only replaced on request
+        run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out", "--from-motion")
+    assert "--overwrite" in capsys.readouterr().err
+    run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out", "--from-motion", "--overwrite")
+
+
+def test_no_interaction_is_a_clear_error(tmp_path, capsys):
+    write_raw_dataset(tmp_path / "raw", "local/idle", episodes=[(30, []), (20, [])])
+    with pytest.raises(SystemExit) as error:
+        run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out")
+    message = capsys.readouterr().err
+    assert error.value.code == 2
+    assert "no interaction found in 50 frames, 2 episodes" in message and "runs found: 0" in message
+
+
+def test_videos_survive(tmp_path):
+    write_raw_dataset(tmp_path / "video_play", "local/video_play", episodes=EPISODES[:1], video=True)
+    run_cli("--input", tmp_path / "video_play")  # default output: $HF_LEROBOT_HOME/<repo id>_segmented
+    out = LeRobotDataset("local/video_play_segmented")
+    assert out.meta.video_keys == ["observation.image"]
+    item = out[12]
+    assert item["observation.image"].shape == (3, 32, 32) and item[PHASE].item() == PHASE_INTERACTION

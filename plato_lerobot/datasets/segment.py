@@ -74,6 +74,10 @@ POSITION_NAMES = ("x", "y", "z")
 # ======================================================================================
 
 
+class SegmentationError(ValueError):
+    """A dataset that cannot be segmented; the message says why and what to try."""
+
+
 @dataclass(frozen=True)
 class SegmentationParams:
     """The knobs of spec §5.1. The defaults are the released code's Block2D values."""
@@ -120,7 +124,7 @@ def offsets_from_episode_index(episode_index: np.ndarray) -> np.ndarray:
     change = np.flatnonzero(np.diff(episode_index)) + 1
     offsets = np.concatenate([[0], change, [len(episode_index)]]).astype(np.int64)
     if len(np.unique(episode_index[offsets[:-1]])) != len(offsets) - 1:
-        raise ValueError("frames of an episode are not contiguous; cannot segment")
+        raise SegmentationError("the frames of an episode are not contiguous; cannot segment")
     return offsets
 
 
@@ -271,19 +275,19 @@ def inject_false_contacts(
     the free space runs out).
     """
     if not 0 <= percent < 100:
-        raise ValueError(f"--false-contact must be in [0, 100), got {percent}")
+        raise SegmentationError(f"--false-contact must be in [0, 100), got {percent}")
     contact = np.asarray(contact, dtype=bool).reshape(-1)
     before, after = params.dilate_before, params.dilate_after
     smoothed = smooth_contact(contact, offsets, before, after)
     runs = interaction_tuples(smoothed, offsets)
     n_true = int(keep_runs(runs, params.max_interaction_length).sum())
-    n_wanted = int(round(percent * n_true / (100.0 - percent)))
+    n_wanted = round(percent * n_true / (100.0 - percent))
     if n_wanted == 0:
         return contact.copy(), 0
 
     longest = min(max_length, params.max_interaction_length - before - after)
     if longest < 1:
-        raise ValueError("max_interaction_length leaves no room for a false contact run")
+        raise SegmentationError("--max-interaction-length leaves no room for a false contact run")
     # A raw run [a, b] dilates to [a - after, b + before]; at least one smoothed-off frame
     # must separate it from its neighbours, real or false.
     clearance = before + after + 1
@@ -383,11 +387,9 @@ def segment(
     return Segmentation(np.asarray(contact, dtype=bool).reshape(-1), runs, kept_mask, columns, goal_index)
 
 
-class SegmentationError(ValueError):
-    """A dataset that cannot be segmented; the message says why and what to try."""
-
-
-def check_interactions(result: Segmentation, offsets: np.ndarray, params: SegmentationParams, source: str = "contact") -> None:
+def check_interactions(
+    result: Segmentation, offsets: np.ndarray, params: SegmentationParams, source: str = "contact"
+) -> None:
     """Raise ``SegmentationError`` with the statistics that explain an empty segmentation."""
     if result.kept_mask.any():
         return
@@ -493,7 +495,7 @@ def write_episode_stats(root: Path, per_episode: list[dict], episode_index: np.n
     for path in sorted((root / "meta" / "episodes").glob("*/*.parquet")):
         table = pq.read_table(path)
         rows = [per_episode[position[int(e)]] for e in table.column("episode_index").to_numpy()]
-        for name, value in flatten_dict({"stats": rows[0]}).items():
+        for name in flatten_dict({"stats": rows[0]}):
             _, key, stat = name.split("/")
             item = pa.int64() if stat == "count" else pa.float64()
             values = [np.asarray(row[key][stat]).reshape(-1).tolist() for row in rows]
@@ -568,14 +570,22 @@ def summary(result: Segmentation, offsets: np.ndarray, params: SegmentationParam
     }
     limit = params.max_interaction_length
     edges = np.unique(np.concatenate([np.arange(1, limit + 1, 10), [limit + 1]]))
+    n_dropped = int((~result.kept_mask).sum())
     lines = [
         f"{n_frames} frames in {n_episodes} episodes, raw contact {result.contact.mean():.1%} of frames",
-        f"{len(result.runs)} smoothed runs, {int((~result.kept_mask).sum())} dropped as longer than {limit} "
-        f"steps -> {len(kept)} interactions ({n_false} of them injected false contacts)",
-        f"interactions per episode: mean {per_episode.mean():.2f}, min {per_episode.min()}, "
-        f"max {per_episode.max()}; episodes without any: {int((per_episode == 0).sum())}",
-        "frames per phase: " + ", ".join(f"{name} {value:.1%}" for name, value in fractions.items()),
-        f"frames in interaction (phase 1): {fractions['interaction']:.1%}",
+        (
+            f"{len(result.runs)} smoothed runs, {n_dropped} dropped as longer than {limit} steps -> "
+            f"{len(kept)} interactions ({n_false} of them injected false contacts)"
+        ),
+        (
+            f"interactions per episode: mean {per_episode.mean():.2f}, min {per_episode.min()}, "
+            f"max {per_episode.max()}; episodes without any: {int((per_episode == 0).sum())}"
+        ),
+        (
+            f"frames in interaction (phase 1): {fractions['interaction']:.1%}; pre-interaction "
+            f"{fractions['pre']:.1%}, after the last interaction {fractions['post']:.1%}, "
+            f"unassigned (around dropped runs) {fractions['unassigned']:.1%}"
+        ),
         "interaction length histogram (smoothed steps):",
         *text_histogram(kept.length, edges),
     ]

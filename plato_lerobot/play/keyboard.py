@@ -31,6 +31,7 @@ class KeyboardPlay:
         import pygame
 
         self.pygame = pygame
+        pygame.display.init()  # key events need the video system, even under SDL's dummy driver
         self.env = env
         self.keys = {"left": False, "right": False, "up": False, "down": False, "grab": False}
         self.velocity = np.zeros(2)
@@ -67,7 +68,6 @@ class KeyboardPlay:
     def _show(self, image: np.ndarray) -> None:
         pg = self.pygame
         if self.window is None:
-            pg.display.init()
             self.window = pg.display.set_mode(image.shape[1::-1])
             pg.display.set_caption("PLATO play: arrows move, g tethers, r new episode, Esc quits")
         self.window.blit(pg.surfarray.make_surface(image.swapaxes(0, 1)), (0, 0))

@@ -1,0 +1,340 @@
+"""``plato-record``: play (scripted or keyboard) in a world, written as a LeRobotDataset v3.
+
+    plato-record --world block2d --episodes 20 --root DIR --repo-id local/name --seed 0
+
+Every frame holds the DESIGN.md §3 features: ``observation.state``, ``observation.environment_state``,
+``action`` (the waypoint), ``contact`` (raw interaction bit) and the primitive's name as
+LeRobot's ``task``; ``--video`` adds the rendered frames as ``observation.image``.
+
+Nothing recorded is lost: episodes are saved one by one and the dataset is finalised in a
+``finally`` block, so Ctrl-C or a crash leaves a loadable dataset with every finished episode
+(only the episode in progress is dropped), and ``--resume`` continues it. Episode ``i`` is
+always played with seed ``seed + i``, so a resumed or parallel (``--workers``) recording holds
+the same episodes as an uninterrupted one. Workers record shards that LeRobot's own
+``aggregate_datasets`` merges.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import multiprocessing as mp
+import shutil
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from plato_lerobot import features as F
+from plato_lerobot.datasets.cards import write_card
+from plato_lerobot.envs import WORLDS
+
+VIDEO_KEY = "observation.image"
+SHARDS_DIR = ".shards"
+
+
+@dataclass
+class RecordingStats:
+    """What a recording produced; summed over workers."""
+
+    episodes: int = 0
+    frames: int = 0
+    interactions: int = 0  # raw contact runs (rising edges of ``contact``)
+    primitives: Counter = field(default_factory=Counter)
+    seconds: float = 0.0
+
+    def add(self, other: RecordingStats) -> None:
+        self.episodes += other.episodes
+        self.frames += other.frames
+        self.interactions += other.interactions
+        self.primitives.update(other.primitives)
+
+
+def make_world(world: str, video: bool = False, render_size: int = 96) -> gym.Env:
+    if world not in WORLDS:
+        raise ValueError(f"Unknown world {world!r}; choose one of {sorted(WORLDS)}.")
+    kwargs = {"render_mode": "rgb_array", "render_size": render_size} if video else {"render_mode": None}
+    return gym.make(WORLDS[world], disable_env_checker=True, **kwargs).unwrapped
+
+
+def dataset_features(env: gym.Env, video: bool) -> dict:
+    """LeRobot features of a raw play dataset, named after the world's state layout."""
+    features = {
+        F.OBS_STATE: F.vector_feature(env.AGENT_POS_NAMES),
+        F.OBS_ENV_STATE: F.vector_feature(env.ENVIRONMENT_STATE_NAMES),
+        F.ACTION: F.vector_feature(env.ACTION_NAMES),
+        F.CONTACT: F.scalar_feature("bool"),
+    }
+    if video:
+        image = env.render()
+        features[VIDEO_KEY] = {"dtype": "video", "shape": image.shape, "names": ["height", "width", "channels"]}
+    return features
+
+
+def make_player(source: str, world: str, env: gym.Env, rng: np.random.Generator):
+    if source == "scripted":
+        from plato_lerobot.play.demonstrator import ScriptedPlay
+
+        return ScriptedPlay(world, rng)
+    from plato_lerobot.play.keyboard import KeyboardPlay
+
+    return KeyboardPlay(env)
+
+
+def open_dataset(repo_id: str, root: Path, env: gym.Env, video: bool, resume: bool):
+    """Create the dataset, or reopen it for appending; refuse to silently mix the two."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    if (root / "meta" / "info.json").exists():
+        if not resume:
+            raise FileExistsError(f"{root} already holds a dataset. Pass --resume to append to it, or choose another --root.")
+        dataset = LeRobotDataset.resume(repo_id, root=root)
+        expected = dataset_features(env, video)
+        for key, feature in expected.items():
+            if key not in dataset.features or tuple(dataset.features[key]["shape"]) != tuple(feature["shape"]):
+                raise ValueError(f"Cannot resume {root}: its feature {key!r} does not match this world's {feature}.")
+        return dataset
+    if root.exists() and any(root.iterdir()):
+        raise FileExistsError(f"{root} exists and is not a LeRobotDataset; choose an empty or new --root.")
+    return LeRobotDataset.create(repo_id, fps=F.FPS, features=dataset_features(env, video), root=root, use_videos=video)
+
+
+def record_episode(env, player, dataset, seed: int, video: bool, max_steps: int) -> tuple[int, int, Counter]:
+    """Play one episode into the dataset's buffer; returns (frames, contact runs, primitives).
+
+    As in the released data, a frame's ``contact`` is the contact state of its observation.
+    """
+    obs, info = env.reset(seed=seed)
+    player.reset(obs)
+    frames, runs, primitives, previous_contact, previous_task = 0, 0, Counter(), False, None
+    while frames < max_steps and (action := player.act(obs)) is not None:
+        task, contact = player.task, bool(info[F.INFO_CONTACT])
+        frame = {
+            F.OBS_STATE: obs[F.ENV_AGENT_POS],
+            F.OBS_ENV_STATE: obs[F.ENV_ENVIRONMENT_STATE],
+            F.ACTION: np.asarray(action, np.float32),
+            F.CONTACT: np.array([contact], bool),
+            F.TASK: task,
+        }
+        if video:
+            frame[VIDEO_KEY] = env.render()
+        dataset.add_frame(frame)
+        frames += 1
+        runs += contact and not previous_contact
+        primitives[task] += task != previous_task
+        previous_contact, previous_task = contact, task
+        obs, _, _, truncated, info = env.step(action)
+        if truncated:  # a time limit, or a physics blow-up (info["blowup"]): what came before is kept
+            break
+    return frames, runs, primitives
+
+
+def record_shard(
+    world: str,
+    source: str,
+    repo_id: str,
+    root: Path,
+    episode_ids: range,
+    seed: int,
+    frame_budget: int | None,
+    video: bool,
+    resume: bool,
+    max_episode_steps: int,
+    progress: bool = True,
+) -> RecordingStats:
+    """Record ``episode_ids`` (episode i plays with seed ``seed + i``) into the dataset at ``root``."""
+    env = make_world(world, video)
+    dataset = open_dataset(repo_id, root, env, video, resume)
+    already = dataset.meta.total_episodes
+    todo = episode_ids[already:] if resume else episode_ids  # resuming: episodes 0..already-1 are done
+    stats, start = RecordingStats(), time.perf_counter()
+    bar = tqdm(total=frame_budget or len(todo), unit="frame" if frame_budget else "episode", disable=not progress,
+               desc=f"recording {world} ({source})")
+    try:
+        for episode in todo:
+            if frame_budget is not None and stats.frames >= frame_budget:
+                break
+            player = make_player(source, world, env, np.random.default_rng([seed, episode]))
+            frames, runs, primitives = record_episode(env, player, dataset, seed + episode, video, max_episode_steps)
+            if frames == 0:
+                if source == "keyboard" and player.quit:
+                    break
+                continue
+            dataset.save_episode()
+            stats.add(RecordingStats(1, frames, runs, primitives))
+            bar.update(frames if frame_budget else 1)
+            bar.set_postfix(frames=stats.frames, interactions=stats.interactions)
+            if source == "keyboard" and player.quit:
+                break
+    finally:
+        if dataset.has_pending_frames():
+            dataset.clear_episode_buffer()  # an unfinished episode is dropped, the finished ones stay
+        dataset.finalize()
+        bar.close()
+        env.close()
+    stats.seconds = time.perf_counter() - start
+    return stats
+
+
+def _record_worker(kwargs: dict, queue) -> None:
+    """Process entry point: record a shard, report its stats (or the error) to the parent."""
+    try:
+        queue.put(("ok", kwargs["root"], record_shard(progress=False, **kwargs)))
+    except BaseException as error:  # noqa: BLE001  (reported to the parent, which decides)
+        queue.put(("error", kwargs["root"], repr(error)))
+
+
+def record_parallel(workers: int, root: Path, repo_id: str, episode_ids: range, frame_budget, **kwargs) -> RecordingStats:
+    """Record shards in ``workers`` processes, then merge them (and any existing data) with LeRobot."""
+    from lerobot.datasets.aggregate import aggregate_datasets
+
+    shard_root = root.parent / f"{root.name}{SHARDS_DIR}"
+    shard_root.mkdir(parents=True, exist_ok=True)
+    queue, processes, stats = mp.get_context("spawn").Queue(), [], RecordingStats()
+    for w in range(workers):
+        shard_kwargs = dict(
+            kwargs, repo_id=f"{repo_id}_shard{w}", root=shard_root / f"shard-{w}", episode_ids=episode_ids[w::workers],
+            frame_budget=None if frame_budget is None else -(-frame_budget // workers), resume=False,
+        )
+        shutil.rmtree(shard_kwargs["root"], ignore_errors=True)
+        process = mp.get_context("spawn").Process(target=_record_worker, args=(shard_kwargs, queue))
+        process.start()
+        processes.append(process)
+    errors = []
+    with tqdm(total=workers, desc=f"recording in {workers} processes", unit="shard") as bar:
+        for _ in processes:
+            status, shard, result = queue.get()
+            if status == "ok":
+                stats.add(result)
+            else:
+                errors.append(f"{shard.name}: {result}")
+            bar.update()
+    for process in processes:
+        process.join()
+
+    shards = [p for p in sorted(shard_root.iterdir()) if (p / "meta" / "info.json").exists() and _episodes_in(p) > 0]
+    sources = ([root] if (root / "meta" / "info.json").exists() else []) + shards
+    if sources:
+        merged = shard_root / "merged"
+        shutil.rmtree(merged, ignore_errors=True)
+        aggregate_datasets(repo_ids=[repo_id] * len(sources), aggr_repo_id=repo_id, roots=sources, aggr_root=merged)
+        shutil.rmtree(root, ignore_errors=True)
+        shutil.move(str(merged), str(root))
+    shutil.rmtree(shard_root, ignore_errors=True)
+    if errors:
+        print("Some workers failed; their finished episodes were kept:\n  " + "\n  ".join(errors))
+    return stats
+
+
+def _episodes_in(root: Path) -> int:
+    import json
+
+    return json.loads((root / "meta" / "info.json").read_text())["total_episodes"]
+
+
+def primitive_counts(dataset) -> Counter:
+    """How many times each primitive (LeRobot task) was played: runs of equal task index per episode."""
+    columns = dataset.hf_dataset.with_format("numpy")
+    tasks, episodes = columns["task_index"], columns["episode_index"]
+    starts = np.flatnonzero(np.r_[True, (tasks[1:] != tasks[:-1]) | (episodes[1:] != episodes[:-1])])
+    names = {int(i): name for name, i in zip(dataset.meta.tasks.index, dataset.meta.tasks["task_index"])}
+    return Counter(names[int(t)] for t in tasks[starts])
+
+
+def card_body(world: str, source: str, seed: int, dataset) -> str:
+    counts = primitive_counts(dataset)
+    hours = dataset.meta.total_frames / F.FPS / 3600
+    lines = [
+        "## This dataset",
+        f"- **World:** `{world}`; **source:** {source} play; **seed:** {seed}",
+        f"- **Episodes:** {dataset.meta.total_episodes}; **frames:** {dataset.meta.total_frames} ({hours:.2f} h at {F.FPS} Hz)",
+        "- **Primitives (LeRobot tasks) and how often they were played:** "
+        + ", ".join(f"`{name}` {count}" for name, count in counts.most_common()),
+        "",
+        "## Train on it",
+        "Segment the play into interactions first (adds `contact_smoothed`, `interaction_index`, `phase`, ranges and `observation.goal`):",
+        "```bash",
+        f"plato-segment --input {dataset.root} --output {dataset.root}_segmented",
+        f"lerobot-train --policy.type=plato --dataset.repo_id={dataset.repo_id}_segmented --dataset.root={dataset.root}_segmented",
+        "```",
+    ]
+    return "\n".join(lines)
+
+
+def print_summary(stats: RecordingStats, dataset, seconds: float) -> None:
+    hours = stats.frames / F.FPS / 3600
+    print(f"\nRecorded {stats.episodes} episodes, {stats.frames} frames ({hours:.2f} h of play), "
+          f"{stats.interactions} contact runs, in {seconds:.1f} s ({stats.frames / max(seconds, 1e-9):,.0f} frames/s).")
+    for name, count in stats.primitives.most_common():
+        print(f"  {name:<20} {count:>5}")
+    print(f"Dataset: {dataset.root} ({dataset.meta.total_episodes} episodes, {dataset.meta.total_frames} frames in total)")
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="plato-record", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--world", required=True, choices=sorted(WORLDS))
+    parser.add_argument("--source", choices=["scripted", "keyboard"], default="scripted")
+    budget = parser.add_mutually_exclusive_group()
+    budget.add_argument("--episodes", type=int, help="number of episodes (in total, when resuming)")
+    budget.add_argument("--hours", type=float, help="hours of play at 10 Hz instead of a number of episodes")
+    parser.add_argument("--root", type=Path, required=True, help="dataset folder")
+    parser.add_argument("--repo-id", required=True, help="e.g. local/block2d_play or user/block2d_play")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=1, help="parallel recording processes (scripted play)")
+    parser.add_argument("--resume", action="store_true", help="append to the dataset at --root")
+    parser.add_argument("--video", action="store_true", help="also store rendered RGB frames as video")
+    parser.add_argument("--max-episode-steps", type=int, default=2000, help="safety cap on one episode's length")
+    parser.add_argument("--push-to-hub", action="store_true", help="upload with LeRobot's push_to_hub when done")
+    parser.add_argument("--private", action="store_true", help="create the Hub repo as private")
+    args = parser.parse_args(argv)
+    if args.episodes is None and args.hours is None:
+        args.episodes = 20
+    if args.source == "keyboard" and args.workers != 1:
+        parser.error("keyboard play has one player: use --workers 1")
+    if args.workers < 1 or (args.episodes is not None and args.episodes < 1):
+        parser.error("--workers and --episodes must be positive")
+    return args
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    if not args.video:
+        # LeRobot warns at length when FFmpeg is missing; image-less play datasets never decode video.
+        logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)
+    if args.push_to_hub:
+        from plato_lerobot.datasets.hub import require_hub_token
+
+        require_hub_token()  # before recording, not after an hour of it
+    frame_budget = None if args.hours is None else int(args.hours * 3600 * F.FPS)
+    # A frame budget has no episode count: give every worker an unbounded supply of episode ids.
+    episode_ids = range(args.episodes if args.episodes is not None else 10**9)
+    common = dict(world=args.world, source=args.source, seed=args.seed, video=args.video,
+                  max_episode_steps=args.max_episode_steps)
+    start = time.perf_counter()
+    if args.workers == 1:
+        stats = record_shard(repo_id=args.repo_id, root=args.root, episode_ids=episode_ids,
+                             frame_budget=frame_budget, resume=args.resume, **common)
+    else:
+        if args.resume and frame_budget is None and (args.root / "meta" / "info.json").exists():
+            episode_ids = episode_ids[_episodes_in(args.root):]
+        elif (args.root / "meta" / "info.json").exists() and not args.resume:
+            raise FileExistsError(f"{args.root} already holds a dataset. Pass --resume to append to it, or choose another --root.")
+        stats = record_parallel(args.workers, args.root, args.repo_id, episode_ids, frame_budget, **common)
+
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    dataset = LeRobotDataset(args.repo_id, root=args.root)
+    write_card(dataset, args.world, card_body(args.world, args.source, args.seed, dataset))
+    print_summary(stats, dataset, time.perf_counter() - start)
+    if args.push_to_hub:
+        from plato_lerobot.datasets.hub import push_dataset
+
+        push_dataset(dataset, args.world, card_body(args.world, args.source, args.seed, dataset), private=args.private)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,161 @@
+"""Configuration fields shared by PLATO, Play-LMP and Play-GCBC.
+
+Defaults are the paper's Block2D (scripted play) table (reference spec §6.4); the code's own
+defaults differ (spec §11 trap 9), so every value a run depends on is a documented field here
+and saved in ``config.json``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamConfig
+
+from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+
+REQUIRED_INPUTS = (OBS_STATE, OBS_ENV_STATE, OBS_GOAL)
+WINDOW_SAMPLING_MODES = ("released_code", "uniform")
+GOAL_MODES = ("paper", "released_code")
+
+
+@dataclass
+class PlayConfig(PreTrainedConfig):
+    """Fields every play policy has: the window, the recurrent policy, the optimiser, test time.
+
+    Attributes:
+        horizon: window length H in steps (10 Hz): Block2D 20, 3D worlds 40 (Block3D-Platforms
+            PLATO 30). The policy is trained on the first H - 1 steps of each window (spec §6.5).
+        replan_horizon: at test time the plan (z from the prior mean) and the policy GRU state
+            are recomputed / zeroed every this many steps (spec §7.1; 20 for every method).
+        policy_hidden_size: hidden size of the 2-layer policy GRU.
+        policy_head_size: width of the hidden layers of the MLP after the GRU.
+        policy_head_layers: number of hidden layers of that MLP (PLATO / LMP 1, GCBC 2).
+        window_sampling: ``released_code`` draws episodes with probability proportional to
+            1 / max(L - H, 1) (spec §5.3, what the paper's baselines used); ``uniform`` makes every
+            H-window of the dataset equally likely. Used by the fixed-window methods.
+        goal_names: names of the goal entries, copied from the training dataset's features so that
+            a world whose goal layout differs is reported by name.
+        optimizer_*: Adam as in the released trainer (spec §6.6): lr 2e-4/512 per sample, i.e. 4e-4
+            at batch 1024. They are policy fields because lerobot-train ignores ``--optimizer.*``
+            while ``use_policy_training_preset`` is true (the default); scale the lr with
+            ``--batch_size`` yourself.
+    """
+
+    horizon: int = 20
+    replan_horizon: int = 20
+    policy_hidden_size: int = 64
+    policy_head_size: int = 64
+    policy_head_layers: int = 1
+    window_sampling: str = "released_code"
+    goal_names: list[str] | None = None  # names of the goal entries, copied from the training dataset
+
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "STATE": NormalizationMode.MEAN_STD,
+            "ENV": NormalizationMode.MEAN_STD,
+            "ACTION": NormalizationMode.MEAN_STD,
+        }
+    )
+
+    optimizer_lr: float = 4e-4
+    optimizer_betas: tuple[float, float] = (0.9, 0.999)
+    optimizer_eps: float = 1e-8
+    optimizer_weight_decay: float = 5e-6
+    optimizer_grad_clip_norm: float = 0.0  # the released trainer does not clip
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.horizon < 2:
+            raise ValueError(f"horizon must be >= 2 (the policy learns from H - 1 steps), got {self.horizon}.")
+        if self.replan_horizon < 1:
+            raise ValueError(f"replan_horizon must be >= 1, got {self.replan_horizon}.")
+        if self.window_sampling not in WINDOW_SAMPLING_MODES:
+            raise ValueError(f"window_sampling must be one of {WINDOW_SAMPLING_MODES}, got {self.window_sampling!r}.")
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(
+            lr=self.optimizer_lr,
+            betas=self.optimizer_betas,
+            eps=self.optimizer_eps,
+            weight_decay=self.optimizer_weight_decay,
+            grad_clip_norm=self.optimizer_grad_clip_norm,
+        )
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        """Keep only the three inputs the networks read, and check their shapes agree.
+
+        ``make_policy`` fills ``input_features`` with every non-action dataset feature; the
+        policy reads robot state, object state and goal only, and the goal must have the object
+        state's layout (spec §6.1: goals are object features only).
+        """
+        missing = [key for key in REQUIRED_INPUTS if key not in self.input_features]
+        if missing:
+            raise ValueError(
+                f"{type(self).__name__} needs the input features {list(REQUIRED_INPUTS)}; missing {missing}. "
+                f"Train on a segmented play dataset (plato-segment adds '{OBS_GOAL}')."
+            )
+        if ACTION not in self.output_features:
+            raise ValueError(f"{type(self).__name__} needs the output feature '{ACTION}'.")
+        self.input_features = {key: self.input_features[key] for key in REQUIRED_INPUTS}
+        self.output_features = {ACTION: self.output_features[ACTION]}
+        for key in REQUIRED_INPUTS + (ACTION,):
+            feature = self.input_features.get(key) or self.output_features[key]
+            if len(feature.shape) != 1:
+                raise ValueError(f"'{key}' must be a vector, got shape {tuple(feature.shape)}.")
+        if self.goal_dim != self.object_dim:
+            raise ValueError(
+                f"feature shapes mismatch: '{OBS_GOAL}' has shape ({self.goal_dim},) but "
+                f"'{OBS_ENV_STATE}' has ({self.object_dim},); the goal must be an object state."
+            )
+
+    @property
+    def robot_dim(self) -> int:
+        return self.input_features[OBS_STATE].shape[0]
+
+    @property
+    def object_dim(self) -> int:
+        return self.input_features[OBS_ENV_STATE].shape[0]
+
+    @property
+    def goal_dim(self) -> int:
+        return self.input_features[OBS_GOAL].shape[0]
+
+    @property
+    def action_dim(self) -> int:
+        return self.output_features[ACTION].shape[0]
+
+    @property
+    def observation_delta_indices(self) -> None:
+        """Single frames: windows are drawn by the policy's in-memory sampler (DESIGN.md §4)."""
+        return None
+
+    @property
+    def action_delta_indices(self) -> None:
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
+
+
+@dataclass
+class LatentPlanConfig(PlayConfig):
+    """Fields of the latent-plan methods (PLATO and Play-LMP).
+
+    Attributes:
+        latent_dim: |z| (Block2D 16, 3D 64).
+        beta: weight of KL(posterior || prior) (Block2D 1e-3; most 3D PLATO runs 1e-4).
+        posterior_hidden_size: hidden size of the 2-layer bidirectional GRU posterior E (the
+            released code ties it to the policy size unless ``--posterior_hidden_size``; spec §9 #9).
+        prior_width: width W of the prior MLP E' (3 hidden layers).
+    """
+
+    latent_dim: int = 16
+    beta: float = 1e-3
+    posterior_hidden_size: int = 128
+    prior_width: int = 128
+

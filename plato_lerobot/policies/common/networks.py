@@ -1,0 +1,77 @@
+"""The networks of the released code's LMP family (reference spec §6.3), shared by all three methods.
+
+* posterior E: 2-layer bidirectional GRU, read out at the last time index, 2-layer MLP head;
+* prior E': MLP with 3 hidden layers;
+* policy pi: 2-layer GRU with an MLP head, fed (r_t, o_t, o_g[, z]) at every step.
+Both encoders end in the same diagonal Gaussian head. PyTorch default initialisation.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+from torch.distributions import Normal
+
+STD_MIN, STD_MAX = 1e-6, 1e6  # the released Gaussian head clamps softplus(std) to this range
+
+
+def mlp(in_dim: int, width: int, hidden_layers: int, out_dim: int) -> nn.Sequential:
+    """``hidden_layers`` x (Linear, ReLU), then a linear output layer."""
+    layers: list[nn.Module] = []
+    for i in range(hidden_layers):
+        layers += [nn.Linear(in_dim if i == 0 else width, width), nn.ReLU()]
+    layers.append(nn.Linear(width if hidden_layers else in_dim, out_dim))
+    return nn.Sequential(*layers)
+
+
+def gaussian(params: Tensor) -> Normal:
+    """Diagonal Gaussian from a ``(..., 2 |z|)`` vector: first half mean, second softplus std."""
+    mean, raw_std = params.chunk(2, dim=-1)
+    return Normal(mean, nn.functional.softplus(raw_std).clamp(STD_MIN, STD_MAX))
+
+
+class PosteriorEncoder(nn.Module):
+    """q(z | tau): bidirectional GRU over a window of states.
+
+    Read-out as in the released code (spec §9 #8): the output at the *last* time index, whose
+    forward half has seen the whole window and whose backward half only the last frame.
+    """
+
+    def __init__(self, in_dim: int, hidden_size: int, latent_dim: int):
+        super().__init__()
+        self.gru = nn.GRU(in_dim, hidden_size, num_layers=2, batch_first=True, bidirectional=True)
+        self.head = mlp(2 * hidden_size, 2 * hidden_size, 1, 2 * latent_dim)
+
+    def forward(self, states: Tensor) -> Normal:
+        out, _ = self.gru(states)
+        return gaussian(self.head(out[:, -1]))
+
+
+class PriorEncoder(nn.Module):
+    """p(z | first state, goal): MLP with three hidden layers of width W."""
+
+    def __init__(self, in_dim: int, width: int, latent_dim: int):
+        super().__init__()
+        self.net = mlp(in_dim, width, 3, 2 * latent_dim)
+
+    def forward(self, inputs: Tensor) -> Normal:
+        return gaussian(self.net(inputs))
+
+
+class RecurrentPolicy(nn.Module):
+    """pi(a_t | r_t, o_t, o_g[, z]): deterministic 2-layer GRU + MLP head (no tanh)."""
+
+    def __init__(self, in_dim: int, hidden_size: int, head_size: int, head_layers: int, out_dim: int):
+        super().__init__()
+        self.gru = nn.GRU(in_dim, hidden_size, num_layers=2, batch_first=True)
+        self.head = mlp(hidden_size, head_size, head_layers, out_dim)
+
+    def forward(self, inputs: Tensor, hidden: Tensor | None = None) -> tuple[Tensor, Tensor]:
+        """``inputs`` (B, T, in_dim) -> actions (B, T, out_dim) and the GRU state to carry on."""
+        out, hidden = self.gru(inputs, hidden)
+        return self.head(out), hidden
+
+
+def kl_per_sample(posterior: Normal, prior: Normal) -> Tensor:
+    """KL(q || p) in closed form, summed over latent dims (spec §6.5; the batch mean is the loss)."""
+    return torch.distributions.kl_divergence(posterior, prior).sum(-1)

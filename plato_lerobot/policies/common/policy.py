@@ -1,0 +1,212 @@
+"""The behaviour PLATO, Play-LMP and Play-GCBC share: training loop hooks and test-time cadence.
+
+A subclass says how a batch of training windows is drawn (:meth:`PlayPolicy.draw`) and what
+the prior sees; everything else is here:
+
+* training (``forward``): windows come from the in-memory sampler built from the dataset on
+  disk (``dataset_meta`` from lerobot-train), not from the frames LeRobot loaded. The anchors
+  ``batch["index"]`` only seed the draw (windows, goals and the reparameterisation noise): LeRobot's ``EpisodeAwareSampler`` order is a pure
+  function of (seed, epoch, step), so the draws are deterministic under ``--seed``, resume
+  exactly with ``--resume=true`` and differ between ranks of a multi-process run;
+* test time (spec §7.1): every ``replan_horizon`` steps z is set to the prior mean and the
+  policy GRU state is zeroed; the goal seen at the first step after ``reset()`` is kept for the
+  episode.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from lerobot.policies.pretrained import PreTrainedPolicy
+from torch import Tensor
+
+from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.batching import NormalisedFrames, Windows
+from plato_lerobot.policies.common.config import PlayConfig
+from plato_lerobot.policies.common.networks import PosteriorEncoder, PriorEncoder, RecurrentPolicy, kl_per_sample
+from plato_lerobot.policies.common.sampler import PlayFrames
+
+
+@dataclass
+class TrainingSample:
+    """One training batch: the main window (tau^(i) or tau) and PLATO's pre-interaction window."""
+
+    main: Windows
+    pre: Windows | None = None
+    noise: Tensor | None = None  # (B, |z|) standard normal of the reparameterised z
+
+
+class PlayPolicy(PreTrainedPolicy):
+    """Goal-conditioned recurrent policy, optionally with a latent plan z (the LMP family)."""
+
+    config_class = PlayConfig
+    name = "play"
+
+    def __init__(self, config: PlayConfig, dataset_stats=None, dataset_meta=None, **kwargs):
+        super().__init__(config)
+        config.validate_features()
+        self.config = config
+        self.latent_dim = getattr(config, "latent_dim", 0)
+        robot, objects, goal = config.robot_dim, config.object_dim, config.goal_dim
+        self.policy = RecurrentPolicy(
+            robot + objects + goal + self.latent_dim,
+            config.policy_hidden_size,
+            config.policy_head_size,
+            config.policy_head_layers,
+            config.action_dim,
+        )
+        if self.latent_dim:
+            prior_in = (robot if self.prior_sees_robot else 0) + objects + goal
+            self.prior = PriorEncoder(prior_in, config.prior_width, self.latent_dim)
+            self.posterior = PosteriorEncoder(robot + objects, config.posterior_hidden_size, self.latent_dim)
+        self.frames: NormalisedFrames | None = None
+        if dataset_meta is not None:
+            self.frames, self.sampler = self.build_training_data(dataset_meta, dataset_stats)
+        # set_seed(cfg.seed) runs before the policy is made, in fresh and resumed runs alike.
+        self._seed = torch.initial_seed()
+        self._fallback_rng = np.random.default_rng(self._seed)
+        self.reset()
+
+    # --- subclass hooks ------------------------------------------------------------------
+
+    prior_sees_robot = True  # LMP's prior sees the full first state; PLATO's only objects
+
+    def make_sampler(self, frames: PlayFrames):
+        raise NotImplementedError
+
+    def draw(self, rng: np.random.Generator, batch_size: int) -> TrainingSample:
+        raise NotImplementedError
+
+    # --- training ------------------------------------------------------------------------
+
+    def build_training_data(self, dataset_meta, dataset_stats) -> tuple[NormalisedFrames, object]:
+        """Read the segmented dataset on disk and make the sampler (never part of a checkpoint)."""
+        frames = PlayFrames.from_root(dataset_meta.root, dataset_meta.features, dataset_meta.repo_id)
+        stats = dataset_stats if dataset_stats is not None else dataset_meta.stats
+        self.config.goal_names = dataset_meta.features.get(OBS_GOAL, {}).get("names")
+        return NormalisedFrames(frames, self.config, stats), self.make_sampler(frames)
+
+    def get_optim_params(self) -> dict:
+        return self.parameters()
+
+    def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
+        """Loss on a freshly drawn batch of windows, as many as the batch LeRobot loaded."""
+        if self.frames is None:
+            raise RuntimeError(
+                f"{self.name} trains from its own sampler over the segmented dataset: construct it with "
+                "dataset_meta (lerobot-train does) to train."
+            )
+        started = time.perf_counter()
+        anchors = batch.get("index")
+        batch_size = len(anchors) if anchors is not None else len(next(iter(batch.values())))
+        self.frames.to(next(self.parameters()).device)
+        rng = self._batch_rng(anchors)
+        sample = self.draw(rng, batch_size)
+        if self.latent_dim:
+            noise = rng.standard_normal((batch_size, self.latent_dim), dtype=np.float32)
+            sample.noise = torch.from_numpy(noise).to(sample.main.goal.device)
+        sample_s = time.perf_counter() - started
+        per_sample, info = self.loss(sample)
+        info["sample_s"] = sample_s
+        if reduction == "none":
+            return per_sample, info
+        return per_sample.mean(), info
+
+    def loss(self, sample: TrainingSample) -> tuple[Tensor, dict]:
+        """Per-sample L1(main) [+ alpha L1(pre)] [+ beta KL] (spec §6.5), and loggable parts."""
+        z, info = None, {}
+        total = torch.zeros(len(sample.main.goal), device=sample.main.goal.device)
+        if self.latent_dim:
+            posterior = self.posterior(self.posterior_input(sample))
+            first = sample.main
+            prior = self.prior(self.prior_input(first.robot[:, 0], first.objects[:, 0], first.goal))
+            z = posterior.mean + posterior.stddev * sample.noise  # one z per sample, shared by both windows
+            kl = kl_per_sample(posterior, prior)
+            total = total + self.config.beta * kl
+            info["kl"] = kl.mean().item()
+        main = self.action_l1(sample.main, z)
+        total = total + main
+        info["l1"] = main.mean().item()
+        if sample.pre is not None:
+            pre = self.action_l1(sample.pre, z)
+            total = total + self.config.pre_interaction_weight * pre
+            info["l1_pre"] = pre.mean().item()
+        return total, info
+
+    def posterior_input(self, sample: TrainingSample) -> Tensor:
+        return sample.main.states
+
+    def action_l1(self, windows: Windows, z: Tensor | None) -> Tensor:
+        """Per-sample mean |a_hat - a| over the first H - 1 steps and the action dims."""
+        steps = windows.robot.shape[1] - 1
+        goal = windows.goal[:, None].expand(-1, steps, -1)
+        parts = [windows.robot[:, :steps], windows.objects[:, :steps], goal]
+        if z is not None:
+            parts.append(z[:, None].expand(-1, steps, -1))
+        predicted, _ = self.policy(torch.cat(parts, dim=-1))
+        return (predicted - windows.action[:, :steps]).abs().mean(dim=(1, 2))
+
+    def prior_input(self, robot: Tensor, objects: Tensor, goal: Tensor) -> Tensor:
+        parts = [robot, objects, goal] if self.prior_sees_robot else [objects, goal]
+        return torch.cat(parts, dim=-1)
+
+    def _batch_rng(self, anchors: Tensor | None) -> np.random.Generator:
+        if anchors is None:
+            return self._fallback_rng
+        return np.random.default_rng([self._seed, *anchors.reshape(-1).tolist()])
+
+    # --- test time -----------------------------------------------------------------------
+
+    def reset(self):
+        """Forget the plan, the GRU state, the step count and the episode's goal."""
+        self._plan: Tensor | None = None
+        self._hidden: Tensor | None = None
+        self._goal: Tensor | None = None
+        self._step = 0
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """(B, 1, action_dim): one closed-loop step (the policy is recurrent, its chunk is 1).
+
+        It advances the episode state exactly like :meth:`select_action`.
+        """
+        robot, objects, goal = self._observation(batch)
+        if self._step % self.config.replan_horizon == 0:
+            self._hidden = None
+            if self.latent_dim:
+                self._plan = self.prior(self.prior_input(robot, objects, goal)).mean
+        parts = [robot, objects, goal] + ([self._plan] if self.latent_dim else [])
+        action, self._hidden = self.policy(torch.cat(parts, dim=-1)[:, None], self._hidden)
+        self._step += 1
+        return action
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """The normalised waypoint action (B, action_dim) for the current step."""
+        return self.predict_action_chunk(batch)[:, 0]
+
+    def _observation(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, Tensor]:
+        """Robot state, object state and the episode's goal, batched, with layout checks."""
+        for key in (OBS_STATE, OBS_ENV_STATE, OBS_GOAL):
+            if key not in batch:
+                raise KeyError(f"{self.name} needs '{key}' in the observation (the world's goal arrives as '{OBS_GOAL}').")
+        robot, objects = batch[OBS_STATE], batch[OBS_ENV_STATE]
+        if self._goal is None:
+            goal = batch[OBS_GOAL]
+            self._goal = goal.expand(robot.shape[0], -1) if goal.dim() == 1 else goal
+        self._check_widths({OBS_STATE: robot, OBS_ENV_STATE: objects, OBS_GOAL: self._goal})
+        return robot, objects, self._goal
+
+    def _check_widths(self, values: dict[str, Tensor]) -> None:
+        expected = {OBS_STATE: self.config.robot_dim, OBS_ENV_STATE: self.config.object_dim, OBS_GOAL: self.config.goal_dim}
+        wrong = {key: value.shape[-1] for key, value in values.items() if value.shape[-1] != expected[key]}
+        if wrong:
+            names = self.config.goal_names
+            layout = f" (trained goal layout: {names})" if names else ""
+            raise ValueError(
+                f"the world's observation layout differs from the dataset the policy was trained on: got widths "
+                f"{wrong}, expected { {key: expected[key] for key in wrong} }{layout}."
+            )

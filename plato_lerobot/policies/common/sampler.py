@@ -1,0 +1,208 @@
+"""In-memory samplers of training windows (DESIGN.md §4), exact to reference spec §5.2 and §5.3.
+
+LeRobot hands a policy fixed-offset windows only, and long windows through ``LeRobotDataset``
+cost tens of ms per item; PLATO's windows have per-interaction offsets. So the policy reads
+the segmented dataset's low-dimensional columns from its parquet files once, and these
+samplers draw *global frame indices* (vectorised numpy); :mod:`.batching` gathers them.
+
+Everything here is index arithmetic on episode-relative ranges (the columns of
+``features.py``), so a test can compare it with a straightforward reference implementation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from plato_lerobot.policies.common.config import GOAL_MODES
+from plato_lerobot.features import (
+    ACTION,
+    GOAL_END,
+    INTERACTION_END,
+    INTERACTION_INDEX,
+    INTERACTION_START,
+    OBS_ENV_STATE,
+    OBS_STATE,
+    PRE_START,
+    SEGMENTATION_COLUMNS,
+)
+
+FRAME_COLUMNS = ("index", "episode_index", OBS_STATE, OBS_ENV_STATE, ACTION)
+RANGE_COLUMNS = (INTERACTION_INDEX, PRE_START, INTERACTION_START, INTERACTION_END, GOAL_END)
+
+
+class NotSegmentedError(ValueError):
+    """The dataset lacks the columns of the segmentation transform."""
+
+
+@dataclass
+class PlayFrames:
+    """The columns a sampler needs, as flat arrays in global ``index`` order.
+
+    ``offsets`` (E + 1,): episode ``e`` owns frames ``[offsets[e], offsets[e + 1])``.
+    """
+
+    offsets: np.ndarray
+    state: np.ndarray
+    env_state: np.ndarray
+    action: np.ndarray
+    ranges: dict[str, np.ndarray]
+
+    @property
+    def episode_lengths(self) -> np.ndarray:
+        return np.diff(self.offsets)
+
+    @classmethod
+    def from_root(cls, root: Path | str, features: dict, repo_id: str = "") -> PlayFrames:
+        """Read a segmented LeRobotDataset's parquet files (low-dimensional columns only)."""
+        missing = [key for key in SEGMENTATION_COLUMNS if key not in features]
+        if missing:
+            raise NotSegmentedError(
+                f"dataset {repo_id or root} is not segmented (no columns {missing}): run "
+                f"`plato-segment --input {root} --output <new root>` (python -m plato_lerobot.datasets.segment) "
+                "and train on its output."
+            )
+        files = sorted(Path(root).glob("data/*/*.parquet"))
+        if not files:
+            raise FileNotFoundError(f"no data/*/*.parquet under {root}: is the dataset downloaded?")
+        table = pa.concat_tables(pq.read_table(f, columns=list(FRAME_COLUMNS + RANGE_COLUMNS)) for f in files)
+        table = table.sort_by("index")
+        index = table.column("index").to_numpy()
+        if not np.array_equal(index, np.arange(len(index))):
+            raise ValueError(f"dataset {repo_id or root}: frame 'index' is not 0..N-1 in the parquet files.")
+        episode = table.column("episode_index").to_numpy()
+        starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
+        return cls(
+            offsets=np.r_[starts, len(episode)].astype(np.int64),
+            state=_matrix(table, OBS_STATE),
+            env_state=_matrix(table, OBS_ENV_STATE),
+            action=_matrix(table, ACTION),
+            ranges={key: table.column(key).to_numpy().astype(np.int64).reshape(-1) for key in RANGE_COLUMNS},
+        )
+
+
+def _matrix(table: pa.Table, key: str) -> np.ndarray:
+    column = table.column(key).combine_chunks()
+    return column.flatten().to_numpy().reshape(len(column), -1).astype(np.float32)
+
+
+@dataclass
+class InteractionDraw:
+    """Global frame indices of one batch of PLATO samples (spec §5.2)."""
+
+    interaction: np.ndarray  # (B,) row of the interaction table
+    window: np.ndarray  # (B, H) tau^(i)
+    pre_window: np.ndarray  # (B, H) tau^(-)
+    goal: np.ndarray  # (B,) goal of tau^(i)
+    pre_goal: np.ndarray  # (B,) goal of tau^(-) (equal to ``goal`` in the paper mode)
+
+
+class InteractionSampler:
+    """PLATO's sampler: ``NpInteractionDataset._get_batch`` with ``--do_initiation`` (spec §5.2).
+
+    Per sample: an interaction uniformly over all interactions; soft boundary
+    ``cs' = max(cs - S, start)``, ``ce' = min(ce + S, end)``; tau^(i) starts uniformly in
+    ``[cs', max(ce' + 1 - H, cs')]``; tau^(-) in ``[start, max(pe + 1 - H, start)]`` with
+    ``pe = min(max(cs - 1 + S_init, start), ce')``; frames past the episode's end repeat its
+    last frame. Goal, ``paper`` mode: uniform over ``[last frame of tau^(i), end - 1]`` (the
+    post-interaction region up to the next contact, ``end`` being exclusive; never before the
+    window's last frame), shared by both windows. ``released_code`` mode (spec §9 #1): each
+    window's own last frame.
+    """
+
+    def __init__(self, frames: PlayFrames, horizon: int, soft_boundary: int, init_soft_boundary: int, goal_mode: str):
+        if goal_mode not in GOAL_MODES:
+            raise ValueError(f"goal_mode must be one of {GOAL_MODES}, got {goal_mode!r}.")
+        self.horizon, self.soft_boundary, self.init_soft_boundary = horizon, soft_boundary, init_soft_boundary
+        self.goal_mode = goal_mode
+        table = interaction_table(frames)
+        if not len(table["episode"]):
+            raise ValueError("the segmented dataset has no interactions: nothing to train PLATO on.")
+        self.table = table
+
+    def __len__(self) -> int:
+        return len(self.table["episode"])
+
+    def sample(self, rng: np.random.Generator, batch_size: int) -> InteractionDraw:
+        t, h, s = self.table, self.horizon, self.soft_boundary
+        k = rng.integers(0, len(self), batch_size)
+        start, cs, ce, end = t["start"][k], t["cs"][k], t["ce"][k], t["end"][k]
+        lo = np.maximum(cs - s, start)
+        hi = np.minimum(ce + s, end)
+        first = rng.integers(lo, np.maximum(hi + 1 - h, lo) + 1)
+        pe = np.minimum(np.maximum(cs - 1 + self.init_soft_boundary, start), hi)
+        pre_first = rng.integers(start, np.maximum(pe + 1 - h, start) + 1)
+        base, last = t["base"][k], t["length"][k] - 1
+        window = clipped_window(first, h, last)
+        pre_window = clipped_window(pre_first, h, last)
+        if self.goal_mode == "paper":
+            goal_lo = window[:, -1]
+            goal = rng.integers(goal_lo, np.maximum(end - 1, goal_lo) + 1)
+            pre_goal = goal
+        else:
+            goal, pre_goal = window[:, -1], pre_window[:, -1]
+        b = base[:, None]
+        return InteractionDraw(k, window + b, pre_window + b, goal + base, pre_goal + base)
+
+
+def interaction_table(frames: PlayFrames) -> dict[str, np.ndarray]:
+    """One row per interaction: episode, its first global frame, length, (start, cs, ce, end).
+
+    The ranges are read from the interaction's own frames (every phase-0/1 frame carries them),
+    so a subset of episodes or non-contiguous interaction ids need no special care.
+    """
+    ids = frames.ranges[INTERACTION_INDEX]
+    _, first = np.unique(np.where(ids >= 0, ids, np.iinfo(np.int64).max), return_index=True)
+    first = first[ids[first] >= 0]
+    episode = np.searchsorted(frames.offsets, first, side="right") - 1
+    return {
+        "episode": episode,
+        "base": frames.offsets[episode],
+        "length": frames.episode_lengths[episode],
+        "start": frames.ranges[PRE_START][first],
+        "cs": frames.ranges[INTERACTION_START][first],
+        "ce": frames.ranges[INTERACTION_END][first],
+        "end": frames.ranges[GOAL_END][first],
+    }
+
+
+@dataclass
+class WindowDraw:
+    """Global frame indices of one batch of fixed-H windows (spec §5.3); goal = last frame."""
+
+    window: np.ndarray  # (B, H)
+    goal: np.ndarray  # (B,)
+
+
+class WindowSampler:
+    """Play-LMP / Play-GCBC windows of H steps inside one episode (``NpDataset``, spec §5.3).
+
+    An episode of length L has ``n = max(L - H, 1)`` start positions ``[0, n - 1]`` (the window
+    of an episode shorter than H + 1 repeats its last frame). ``released_code``: episode drawn
+    with probability proportional to 1 / n (the code's inverse weighting, spec §9 #13), so short
+    episodes are over-sampled; ``uniform``: proportional to n, i.e. every window equally likely.
+    The goal is the window's last frame (hindsight relabelling).
+    """
+
+    def __init__(self, frames: PlayFrames, horizon: int, mode: str):
+        lengths = frames.episode_lengths
+        self.horizon, self.offsets = horizon, frames.offsets
+        self.lengths = lengths
+        self.n_starts = np.maximum(lengths - horizon, 1)
+        weights = 1.0 / self.n_starts if mode == "released_code" else self.n_starts.astype(np.float64)
+        self.probabilities = weights / weights.sum()
+
+    def sample(self, rng: np.random.Generator, batch_size: int) -> WindowDraw:
+        episode = rng.choice(len(self.lengths), size=batch_size, p=self.probabilities)
+        first = rng.integers(0, self.n_starts[episode])
+        window = clipped_window(first, self.horizon, self.lengths[episode] - 1) + self.offsets[episode][:, None]
+        return WindowDraw(window, window[:, -1])
+
+
+def clipped_window(first: np.ndarray, horizon: int, last: np.ndarray) -> np.ndarray:
+    """(B, H) episode-relative indices ``first + [0, H)``, clipped to the episode's last frame."""
+    return np.minimum(first[:, None] + np.arange(horizon), np.asarray(last)[:, None])

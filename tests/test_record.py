@@ -1,0 +1,194 @@
+"""plato-record: real LeRobotDatasets on disk, interruption safety, resume, parallel workers."""
+
+from __future__ import annotations
+
+import contextlib
+import http.server
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+
+from plato_lerobot import features as F
+from plato_lerobot.datasets import record
+
+
+def load(root: Path, repo_id: str = "local/play") -> LeRobotDataset:
+    return LeRobotDataset(repo_id, root=root)
+
+
+def episode_arrays(dataset: LeRobotDataset, key: str) -> list[np.ndarray]:
+    columns = dataset.hf_dataset.with_format("numpy")
+    values, episodes = np.stack(columns[key]), columns["episode_index"]
+    return [values[episodes == e] for e in np.unique(episodes)]
+
+
+def test_scripted_recording_is_a_loadable_lerobot_dataset(tmp_path, capsys):
+    root = tmp_path / "play"
+    record.main(["--world", "block2d", "--episodes", "3", "--root", str(root), "--repo-id", "local/play", "--seed", "0"])
+    summary = capsys.readouterr().out
+    assert "Recorded 3 episodes" in summary and "frames/s" in summary
+
+    meta = LeRobotDatasetMetadata("local/play", root=root)
+    assert meta.total_episodes == 3 and meta.fps == F.FPS
+    assert meta.features[F.OBS_STATE]["shape"] == (5,) and meta.features[F.OBS_ENV_STATE]["shape"] == (8,)
+    assert meta.features[F.ACTION]["names"] == ["target_x", "target_y", "grab"]
+    assert meta.features[F.CONTACT]["dtype"] == "bool"
+
+    dataset = load(root)
+    assert len(dataset) == meta.total_frames > 150
+    item = dataset[len(dataset) // 2]
+    assert item[F.OBS_STATE].shape == (5,) and item[F.ACTION].dtype == torch.float32
+    assert item[F.TASK] in {"push_left", "push_right", "pull_left", "pull_right", "lift", "pull_down", "tip",
+                            "left_side_rotate", "right_side_rotate"}
+    batch = next(iter(torch.utils.data.DataLoader(dataset, batch_size=16, shuffle=True)))
+    assert batch[F.OBS_ENV_STATE].shape == (16, 8)
+    contact = np.concatenate(episode_arrays(dataset, F.CONTACT))
+    assert 0.05 < contact.mean() < 0.9, "scripted play touches the block part of the time"
+    assert set(meta.stats) >= {F.OBS_STATE, F.OBS_ENV_STATE, F.ACTION, F.CONTACT}
+
+    card = (root / "README.md").read_text()
+    assert "Block2D play data" in card and "plato-segment" in card and "Episodes:** 3" in card
+
+
+def test_lerobot_reads_the_metadata_with_its_own_cli(tmp_path):
+    root = tmp_path / "play"
+    record.main(["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play"])
+    result = subprocess.run(
+        [Path(sys.executable).parent / "lerobot-edit-dataset", "--repo_id", "local/play", "--root", str(root),
+         "--operation.type", "info"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "2" in result.stdout
+
+
+def test_recording_is_deterministic_and_workers_merge_with_lerobot_aggregation(tmp_path):
+    serial, parallel = tmp_path / "serial", tmp_path / "parallel"
+    args = ["--world", "block2d", "--episodes", "4", "--repo-id", "local/play", "--seed", "7"]
+    record.main([*args, "--root", str(serial)])
+    record.main([*args, "--root", str(parallel), "--workers", "2"])
+    a, b = load(serial), load(parallel)
+    assert a.meta.total_episodes == b.meta.total_episodes == 4
+    # Workers record episodes 0,2 and 1,3; the merge keeps them as a set of identical episodes.
+    key = lambda arrays: sorted((len(x), float(x[0, 0])) for x in arrays)  # noqa: E731
+    assert key(episode_arrays(a, F.OBS_ENV_STATE)) == key(episode_arrays(b, F.OBS_ENV_STATE))
+    assert not (tmp_path / "parallel.shards").exists()
+
+
+def test_interrupted_recording_keeps_finished_episodes_and_resumes(tmp_path):
+    root = tmp_path / "play"
+    command = [sys.executable, "-m", "plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "100000",
+               "--root", str(root), "--repo-id", "local/play"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=os.environ.copy())
+    first_file = root / "data" / "chunk-000" / "file-000.parquet"
+    deadline = time.time() + 120
+    while not first_file.exists() and time.time() < deadline and process.poll() is None:
+        time.sleep(0.2)
+    time.sleep(1.0)  # a few more episodes
+    process.send_signal(signal.SIGINT)  # Ctrl-C
+    process.communicate(timeout=120)
+
+    dataset = load(root)
+    kept = dataset.meta.total_episodes
+    assert 1 <= kept < 100000
+    assert len(dataset) == dataset.meta.total_frames and dataset[len(dataset) - 1][F.OBS_STATE].shape == (5,)
+
+    with pytest.raises(FileExistsError, match="--resume"):
+        record.main(["--world", "block2d", "--episodes", str(kept + 2), "--root", str(root), "--repo-id", "local/play"])
+    record.main(["--world", "block2d", "--episodes", str(kept + 2), "--root", str(root), "--repo-id", "local/play", "--resume"])
+    resumed = load(root)
+    assert resumed.meta.total_episodes == kept + 2
+    # The resumed episodes are those an uninterrupted run would have recorded (episode i plays seed i).
+    fresh = tmp_path / "fresh"
+    record.main(["--world", "block2d", "--episodes", str(kept + 2), "--root", str(fresh), "--repo-id", "local/play"])
+    for x, y in zip(episode_arrays(resumed, F.OBS_ENV_STATE), episode_arrays(load(fresh), F.OBS_ENV_STATE), strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_keyboard_recording_headless(tmp_path):
+    root = tmp_path / "human"
+    record.main(["--world", "block2d", "--source", "keyboard", "--episodes", "1", "--max-episode-steps", "5",
+                 "--root", str(root), "--repo-id", "local/human"])
+    dataset = load(root, "local/human")
+    assert dataset.meta.total_frames == 5 and dataset[0][F.TASK] == "keyboard_play"
+
+
+def test_bad_arguments_get_clear_errors(tmp_path, monkeypatch):
+    with pytest.raises(SystemExit):
+        record.parse_args(["--world", "block9d", "--root", str(tmp_path), "--repo-id", "local/x"])
+    (tmp_path / "junk").mkdir()
+    (tmp_path / "junk" / "notes.txt").write_text("mine")
+    with pytest.raises(FileExistsError, match="not a LeRobotDataset"):
+        record.main(["--world", "block2d", "--episodes", "1", "--root", str(tmp_path / "junk"), "--repo-id", "local/x"])
+    assert (tmp_path / "junk" / "notes.txt").read_text() == "mine"
+
+
+def test_push_to_hub_without_token_fails_before_recording(tmp_path, monkeypatch):
+    monkeypatch.setenv("HF_HUB_OFFLINE", "0")
+    monkeypatch.setenv("HF_HOME", str(tmp_path / "hf_home"))  # no stored token
+    monkeypatch.delenv("HF_TOKEN", raising=False)
+    root = tmp_path / "play"
+    with pytest.raises(RuntimeError, match="hf auth login"):
+        record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "me/play", "--push-to-hub"])
+    assert not root.exists(), "nothing should be recorded when the push cannot happen"
+
+
+@contextlib.contextmanager
+def hub_stub():
+    """A local HTTP endpoint standing in for the Hub: records requests, accepts only repo creation."""
+    requests: list[tuple[str, str, str, bytes]] = []
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+        def _handle(self):
+            body = self.rfile.read(int(self.headers.get("Content-Length") or 0))
+            requests.append((self.command, self.path, self.headers.get("Authorization", ""), body))
+            created = self.path.startswith("/api/repos/create")
+            payload = json.dumps({"url": f"http://127.0.0.1/datasets/me/play", "name": "me/play"} if created else {"error": "stub"})
+            self.send_response(200 if created else 500)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(payload)))
+            self.end_headers()
+            self.wfile.write(payload.encode())
+
+        do_GET = do_POST = do_PUT = do_HEAD = _handle
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.server_port}", requests
+    finally:
+        server.shutdown()
+
+
+def test_push_to_hub_goes_through_lerobots_push(tmp_path, monkeypatch):
+    """The Hub is unreachable here: LeRobot's real push runs against a local stub endpoint."""
+    root = tmp_path / "play"
+    with hub_stub() as (endpoint, requests):
+        env = dict(os.environ, HF_HUB_OFFLINE="0", HF_ENDPOINT=endpoint, HF_TOKEN="hf_test_token")
+        result = subprocess.run(
+            [sys.executable, "-m", "plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "1",
+             "--root", str(root), "--repo-id", "me/play", "--push-to-hub"],
+            env=env, capture_output=True, text=True, timeout=300,
+        )
+    creates = [(auth, json.loads(body)) for method, path, auth, body in requests if path.startswith("/api/repos/create")]
+    assert creates, (requests, result.stderr[-2000:])
+    auth, payload = creates[0]
+    assert auth == "Bearer hf_test_token" and payload["name"] == "play" and payload["type"] == "dataset"
+    create_at = next(i for i, r in enumerate(requests) if r[1].startswith("/api/repos/create"))
+    assert len(requests) > create_at + 1, "LeRobot's upload should follow the repo creation"
+    assert result.returncode != 0  # the stub refuses the upload itself...
+    assert load(root, "me/play").meta.total_episodes == 1  # ...and the recording is kept

@@ -259,3 +259,24 @@ def test_lerobot_env_factory_and_one_rollout_step():
         assert F.INFO_IS_SUCCESS in info
     finally:
         vec_env.close()
+
+
+def test_keyboard_play_headless():
+    import pygame
+
+    from plato_lerobot.play.keyboard import KeyboardPlay, main
+
+    env = Block2DEnv()
+    player = KeyboardPlay(env)
+    obs, _ = env.reset(seed=0)
+    player.reset(obs)
+    for key in (pygame.K_RIGHT, pygame.K_g):
+        pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=key))
+    action = player.act(obs)
+    assert action[0] > obs[F.ENV_AGENT_POS][0] and action[1] == pytest.approx(obs[F.ENV_AGENT_POS][1]) and action[2] == 1
+    obs, *_ = env.step(action)
+    assert obs[F.ENV_AGENT_POS][2] == pytest.approx(60.0, abs=1e-3)  # half-way to 120 px/s (50/50 smoothing)
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE))
+    assert player.act(obs) is None and player.quit
+    player.close()
+    main(["--world", "block2d", "--max-steps", "3"])

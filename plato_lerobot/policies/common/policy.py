@@ -27,7 +27,7 @@ from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.batching import NormalisedFrames, Windows
 from plato_lerobot.policies.common.config import PlayConfig
 from plato_lerobot.policies.common.networks import PosteriorEncoder, PriorEncoder, RecurrentPolicy, kl_per_sample
-from plato_lerobot.policies.common.sampler import PlayFrames
+from plato_lerobot.policies.common.sampler import PlayFrames, require_segmented
 
 
 @dataclass
@@ -47,6 +47,8 @@ class PlayPolicy(PreTrainedPolicy):
 
     def __init__(self, config: PlayConfig, dataset_stats=None, dataset_meta=None, **kwargs):
         super().__init__(config)
+        if dataset_meta is not None:
+            require_segmented(dataset_meta.features, dataset_meta.root, dataset_meta.repo_id)
         config.validate_features()
         self.config = config
         self.latent_dim = getattr(config, "latent_dim", 0)

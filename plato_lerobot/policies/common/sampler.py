@@ -18,7 +18,6 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from plato_lerobot.policies.common.config import GOAL_MODES
 from plato_lerobot.features import (
     ACTION,
     GOAL_END,
@@ -26,10 +25,12 @@ from plato_lerobot.features import (
     INTERACTION_INDEX,
     INTERACTION_START,
     OBS_ENV_STATE,
+    OBS_GOAL,
     OBS_STATE,
     PRE_START,
     SEGMENTATION_COLUMNS,
 )
+from plato_lerobot.policies.common.config import GOAL_MODES
 
 FRAME_COLUMNS = ("index", "episode_index", OBS_STATE, OBS_ENV_STATE, ACTION)
 RANGE_COLUMNS = (INTERACTION_INDEX, PRE_START, INTERACTION_START, INTERACTION_END, GOAL_END)
@@ -59,13 +60,7 @@ class PlayFrames:
     @classmethod
     def from_root(cls, root: Path | str, features: dict, repo_id: str = "") -> PlayFrames:
         """Read a segmented LeRobotDataset's parquet files (low-dimensional columns only)."""
-        missing = [key for key in SEGMENTATION_COLUMNS if key not in features]
-        if missing:
-            raise NotSegmentedError(
-                f"dataset {repo_id or root} is not segmented (no columns {missing}): run "
-                f"`plato-segment --input {root} --output <new root>` (python -m plato_lerobot.datasets.segment) "
-                "and train on its output."
-            )
+        require_segmented(features, root, repo_id)
         files = sorted(Path(root).glob("data/*/*.parquet"))
         if not files:
             raise FileNotFoundError(f"no data/*/*.parquet under {root}: is the dataset downloaded?")
@@ -82,6 +77,17 @@ class PlayFrames:
             env_state=_matrix(table, OBS_ENV_STATE),
             action=_matrix(table, ACTION),
             ranges={key: table.column(key).to_numpy().astype(np.int64).reshape(-1) for key in RANGE_COLUMNS},
+        )
+
+
+def require_segmented(features: dict, root: Path | str, repo_id: str = "") -> None:
+    """Raise :class:`NotSegmentedError`, naming the command to run, unless the columns exist."""
+    missing = [key for key in SEGMENTATION_COLUMNS + (OBS_GOAL,) if key not in features]
+    if missing:
+        raise NotSegmentedError(
+            f"dataset {repo_id or root} is not segmented (no columns {missing}): run "
+            f"`plato-segment --input {root} --output <new root>` (python -m plato_lerobot.datasets.segment) "
+            "and train on its output."
         )
 
 

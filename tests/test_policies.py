@@ -1,0 +1,276 @@
+"""PLATO, Play-LMP and Play-GCBC as LeRobot policies: unit behaviour, then lerobot-train end to end.
+
+The end-to-end tests record a tiny Block2D play dataset with ``plato-record``'s module, segment
+it with ``plato-segment``'s, and run LeRobot's own CLIs in subprocesses (plugin discovery).
+Subprocesses get ``OMP_NUM_THREADS=1``: on a loaded 2-core machine torch's thread pool is
+ten times slower than one thread.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import lerobot_policy_plato  # noqa: F401  (registers the policy types, as LeRobot's CLIs do)
+from lerobot.configs import FeatureType, PolicyFeature, PreTrainedConfig
+from lerobot.datasets import LeRobotDatasetMetadata
+from lerobot.policies.factory import get_policy_class, make_policy
+from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.sampler import NotSegmentedError
+
+BIN = Path(sys.executable).parent
+TYPES = ("plato", "play_lmp", "play_gcbc")
+SUBPROCESS_ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
+
+
+def run(args: list[str], timeout: int = 300) -> str:
+    done = subprocess.run(args, capture_output=True, text=True, env=SUBPROCESS_ENV, timeout=timeout)
+    assert done.returncode == 0, f"{args[0]} failed:\n{done.stdout[-3000:]}\n{done.stderr[-6000:]}"
+    return done.stdout + done.stderr
+
+
+def make_config(policy_type: str, state: int = 5, objects: int = 8, goal: int = 8, **kwargs) -> PreTrainedConfig:
+    config = PreTrainedConfig.get_choice_class(policy_type)(device="cpu", push_to_hub=False, **kwargs)
+    config.input_features = {
+        OBS_STATE: PolicyFeature(FeatureType.STATE, (state,)),
+        OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (objects,)),
+        OBS_GOAL: PolicyFeature(FeatureType.STATE, (goal,)),
+    }
+    config.output_features = {ACTION: PolicyFeature(FeatureType.ACTION, (3,))}
+    return config
+
+
+def observation(batch: int = 2, seed: int = 0) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    return {
+        OBS_STATE: torch.randn(batch, 5, generator=g),
+        OBS_ENV_STATE: torch.randn(batch, 8, generator=g),
+        OBS_GOAL: torch.randn(batch, 8, generator=g),
+    }
+
+
+@pytest.fixture(scope="session")
+def play(tmp_path_factory) -> dict[str, Path]:
+    """A recorded raw Block2D play dataset and its segmented copy."""
+    root = tmp_path_factory.mktemp("play")
+    raw, segmented = root / "raw", root / "segmented"
+    python = [sys.executable, "-m"]
+    run(python + ["plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "4", "--root", str(raw),
+                  "--repo-id", "local/raw", "--seed", "0"])
+    run(python + ["plato_lerobot.datasets.segment", "--input", str(raw), "--input-repo-id", "local/raw",
+                  "--output", str(segmented), "--output-repo-id", "local/segmented"])
+    return {"raw": raw, "segmented": segmented}
+
+
+def metadata(play, which: str = "segmented") -> LeRobotDatasetMetadata:
+    return LeRobotDatasetMetadata(f"local/{which}", root=play[which])
+
+
+# --- registration and test-time behaviour (no dataset) ----------------------------------
+
+
+@pytest.mark.parametrize("policy_type", TYPES + ("plato_pre", "plato_r"))
+def test_types_are_registered_with_their_classes(policy_type):
+    cls = get_policy_class(policy_type)
+    assert cls.name == policy_type and cls.config_class is type(PreTrainedConfig.get_choice_class(policy_type)())
+
+
+def test_ablation_types_only_change_defaults():
+    pre, r = make_config("plato_pre"), make_config("plato_r")
+    assert pre.posterior_encodes_pre and not pre.prior_sees_robot
+    assert r.prior_sees_robot and not r.posterior_encodes_pre
+    assert make_config("plato").soft_boundary == 10 and make_config("plato", horizon=40).soft_boundary == 20
+
+
+def test_plugin_import_is_light():
+    code = "import sys, lerobot_policy_plato; print(any(m.endswith('modeling_plato') or m.endswith('.policy') for m in sys.modules if m.startswith('plato_lerobot')))"
+    assert run([sys.executable, "-c", code]).strip().endswith("False")
+
+
+@pytest.mark.parametrize("policy_type", TYPES)
+def test_select_action_shape_and_chunk(policy_type):
+    policy = get_policy_class(policy_type)(make_config(policy_type))
+    assert policy.select_action(observation()).shape == (2, 3)
+    assert policy.predict_action_chunk(observation()).shape == (2, 1, 3)
+
+
+def test_replans_every_replan_horizon_and_resets_the_gru():
+    policy = get_policy_class("plato")(make_config("plato", replan_horizon=5))
+    plans, hidden_cleared = [], []
+    prior = policy.prior.forward
+    policy.prior.forward = lambda x: plans.append(len(hidden_cleared)) or prior(x)
+    gru = policy.policy.forward
+    policy.policy.forward = lambda x, h=None: hidden_cleared.append(h is None) or gru(x, h)
+    obs = observation()
+    first = torch.stack([policy.select_action(obs) for _ in range(12)])
+    assert plans == [0, 5, 10]
+    assert hidden_cleared == [t % 5 == 0 for t in range(12)]
+    policy.reset()
+    again = torch.stack([policy.select_action(obs) for _ in range(12)])
+    torch.testing.assert_close(first, again)
+    assert plans == [0, 5, 10, 12, 17, 22]
+
+
+def test_goal_is_fixed_for_the_episode_and_may_be_unbatched():
+    policy = get_policy_class("play_lmp")(make_config("play_lmp"))
+    obs = observation(batch=3)
+    reference = [policy.select_action(obs) for _ in range(3)]
+    policy.reset()
+    changed = [policy.select_action({**obs, OBS_GOAL: obs[OBS_GOAL] + t}) for t in range(3)]
+    torch.testing.assert_close(torch.stack(reference), torch.stack(changed))
+    policy.reset()
+    single = {OBS_STATE: obs[OBS_STATE][:1], OBS_ENV_STATE: obs[OBS_ENV_STATE][:1], OBS_GOAL: obs[OBS_GOAL][0]}
+    torch.testing.assert_close(policy.select_action(single), reference[0][:1])
+
+
+def test_a_world_with_another_goal_layout_is_refused():
+    policy = get_policy_class("plato")(make_config("plato"))
+    obs = observation()
+    with pytest.raises(ValueError, match="layout differs"):
+        policy.select_action({**obs, OBS_GOAL: torch.zeros(2, 15), OBS_ENV_STATE: torch.zeros(2, 15)})
+
+
+def test_goal_and_object_state_shapes_must_agree():
+    with pytest.raises(ValueError, match="feature shapes mismatch"):
+        get_policy_class("plato")(make_config("plato", goal=6))
+
+
+# --- with the recorded + segmented dataset ------------------------------------------------
+
+
+def test_unsegmented_dataset_is_refused_with_the_command_to_run(play):
+    with pytest.raises(NotSegmentedError, match="plato-segment"):
+        make_policy(PreTrainedConfig.get_choice_class("plato")(device="cpu"), ds_meta=metadata(play, "raw"))
+
+
+def test_dataset_and_policy_shapes_must_agree(play):
+    config = make_config("plato", state=6)
+    with pytest.raises(ValueError, match="feature shapes mismatch"):
+        get_policy_class("plato")(config, dataset_meta=metadata(play))
+
+
+def test_training_normalises_like_the_preprocessor(play):
+    """A drawn goal equals that frame's object state normalised with the *goal* statistics."""
+    meta = metadata(play)
+    policy = make_policy(PreTrainedConfig.get_choice_class("plato")(device="cpu"), ds_meta=meta)
+    stats = meta.stats[OBS_GOAL]
+    raw = policy.frames.tensors[OBS_ENV_STATE] * torch.as_tensor(meta.stats[OBS_ENV_STATE]["std"] + 1e-8).float()
+    raw = raw + torch.as_tensor(meta.stats[OBS_ENV_STATE]["mean"]).float()
+    expected = (raw - torch.as_tensor(stats["mean"]).float()) / (torch.as_tensor(stats["std"]).float() + 1e-8)
+    torch.testing.assert_close(policy.frames.tensors[OBS_GOAL], expected, atol=1e-4, rtol=1e-4)
+
+
+@pytest.mark.parametrize("policy_type", ["plato", "plato_pre", "play_gcbc"])
+def test_loss_decreases_and_is_deterministic(play, policy_type):
+    torch.manual_seed(0)
+    policy = make_policy(PreTrainedConfig.get_choice_class(policy_type)(device="cpu"), ds_meta=metadata(play))
+    optimizer = torch.optim.Adam(policy.parameters(), lr=2e-3)
+    held_out = {"index": torch.arange(64)}
+    before, _ = policy.forward(held_out)
+    torch.testing.assert_close(before, policy.forward(held_out)[0])  # same anchors, same draw
+    for step in range(40):
+        loss, _ = policy.forward({"index": torch.randint(0, 800, (32,), generator=torch.Generator().manual_seed(step))})
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    after, _ = policy.forward(held_out)
+    assert after < 0.8 * before
+
+
+def test_reloaded_checkpoint_gives_the_same_actions_in_a_fresh_process(play, tmp_path):
+    torch.manual_seed(0)
+    policy = make_policy(PreTrainedConfig.get_choice_class("plato")(device="cpu"), ds_meta=metadata(play))
+    policy.save_pretrained(tmp_path / "model")
+    obs = observation(batch=2, seed=3)
+    torch.save(obs, tmp_path / "obs.pt")
+    policy.reset()
+    expected = torch.stack([policy.select_action(obs) for _ in range(25)])
+    code = (
+        "import sys, torch, lerobot_policy_plato\n"
+        "from lerobot.policies.pretrained import PreTrainedPolicy\n"
+        "from lerobot.policies.factory import get_policy_class\n"
+        f"p = get_policy_class('plato').from_pretrained({str(tmp_path / 'model')!r})\n"
+        f"obs = torch.load({str(tmp_path / 'obs.pt')!r})\n"
+        "torch.save(torch.stack([p.select_action(obs) for _ in range(25)]), sys.argv[1])\n"
+    )
+    run([sys.executable, "-c", code, str(tmp_path / "actions.pt")])
+    torch.testing.assert_close(torch.load(tmp_path / "actions.pt"), expected)
+    state = json.loads((tmp_path / "model" / "config.json").read_text())
+    assert state["type"] == "plato" and state["goal_names"][0] == "x"
+
+
+def lerobot_train(play, out: Path, policy_type: str, steps: int, *extra: str) -> str:
+    return run([
+        str(BIN / "lerobot-train"), f"--policy.type={policy_type}", "--dataset.repo_id=local/segmented",
+        f"--dataset.root={play['segmented']}", "--policy.device=cpu", "--policy.push_to_hub=false",
+        "--batch_size=8", f"--steps={steps}", f"--save_freq={steps}", "--log_freq=2", "--num_workers=0",
+        f"--output_dir={out}", *extra,
+    ])
+
+
+@pytest.mark.parametrize("policy_type", ["play_lmp", "play_gcbc"])
+def test_lerobot_train_discovers_and_trains(play, tmp_path, policy_type):
+    log = lerobot_train(play, tmp_path / "out", policy_type, 4)
+    assert "sample_s" in log
+    assert (tmp_path / "out" / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").exists()
+
+
+def test_lerobot_train_plato_with_in_training_evaluation_then_rollout_from_the_checkpoint(play, tmp_path):
+    out = tmp_path / "out"
+    log = lerobot_train(play, out, "plato", 4, "--env.type=plato_block2d", "--env.task=push_left",
+                        "--env_eval_freq=4", "--eval.n_episodes=1", "--eval.batch_size=1")
+    assert "Eval policy" in log or "eval_s" in log or "pc_success" in log
+    model = out / "checkpoints" / "last" / "pretrained_model"
+    assert not any("sampler" in line for line in (model / "config.json").read_text().splitlines())
+    code = (
+        "import gymnasium as gym, torch, lerobot_policy_plato\n"
+        "from lerobot.policies.factory import get_policy_class, make_pre_post_processors\n"
+        "from lerobot.envs.utils import preprocess_observation\n"
+        f"path = {str(model)!r}\n"
+        "policy = get_policy_class('plato').from_pretrained(path)\n"
+        "pre, post = make_pre_post_processors(policy.config, pretrained_path=path)\n"
+        "env = gym.make('plato/Block2D-v0', task='push_left')\n"
+        "obs, _ = env.reset(seed=0)\n"
+        "for _ in range(25):\n"
+        "    batch = pre(preprocess_observation({k: v[None] for k, v in obs.items()}))\n"
+        "    action = post(policy.select_action(batch))\n"
+        "    obs, *_ = env.step(action[0].numpy())\n"
+        "print('ROLLOUT_OK', tuple(action.shape))\n"
+    )
+    assert "ROLLOUT_OK (1, 3)" in run([sys.executable, "-c", code])
+
+
+def test_resume_continues_the_same_run(play, tmp_path):
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    lerobot_train(play, straight, "plato", 4, "--save_freq=2")
+    lerobot_train(play, resumed, "plato", 2)
+    config = resumed / "checkpoints" / "last" / "pretrained_model" / "train_config.json"
+    run([str(BIN / "lerobot-train"), f"--config_path={config}", "--resume=true", "--steps=4"])
+    from safetensors.torch import load_file
+
+    a = load_file(straight / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    b = load_file(resumed / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors")
+    for key in a:
+        torch.testing.assert_close(a[key], b[key], msg=key)
+
+
+@pytest.mark.slow
+def test_two_process_training_with_torchrun(play, tmp_path):
+    if shutil.which("torchrun", path=str(BIN)) is None:
+        pytest.skip("torchrun not installed")
+    log = run([
+        str(BIN / "torchrun"), "--nproc_per_node", "2", str(BIN / "lerobot-train"), "--policy.type=plato",
+        "--dataset.repo_id=local/segmented", f"--dataset.root={play['segmented']}", "--policy.device=cpu",
+        "--policy.push_to_hub=false", "--batch_size=4", "--steps=3", "--save_freq=3", "--log_freq=1",
+        "--num_workers=0", f"--output_dir={tmp_path / 'out'}",
+    ], timeout=400)
+    assert "4 x 2 = 8" in log
+    assert np.isfinite(float(log.split("loss:")[-1].split()[0]))

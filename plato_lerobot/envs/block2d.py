@@ -44,6 +44,7 @@ GRAB_THRESHOLD = 0.25
 TETHER_REACH = 1.5  # x max(ego size, block size)
 TETHER_MAX_FORCE = 10_000.0
 RECOIL_IMPULSE = 50_000.0  # "too much force" guard on the ego
+EGO_COLLISION_TYPE, BLOCK_COLLISION_TYPE = 1, 2
 # Evaluation (reference spec §8).
 POSITION_TOLERANCE = 15.0  # px
 ANGLE_TOLERANCE = np.deg2rad(15.0)
@@ -235,6 +236,9 @@ class Block2DEnv(gym.Env):
         self.block_shape = pymunk.Poly.create_box(self.block, start.block_size, BLOCK_CORNER_RADIUS)
         self.block_shape.friction = BLOCK_FRICTION
         space.add(self.ego, self.ego_shape, self.block, self.block_shape)
+        self.ego_shape.collision_type, self.block_shape.collision_type = EGO_COLLISION_TYPE, BLOCK_COLLISION_TYPE
+        space.add_collision_handler(EGO_COLLISION_TYPE, BLOCK_COLLISION_TYPE).post_solve = self._on_ego_block_contact
+        self._crush_impulse = None
 
         self.space = space
         self.tether: pymunk.SlideJoint | None = None
@@ -267,7 +271,7 @@ class Block2DEnv(gym.Env):
         little as possible: the kinematic ego integrates exactly ``p += v * dt``, so its
         position is tracked here instead of being read back every substep.
         """
-        vx, vy = self._recoil(np.asarray(velocity, dtype=np.float64))
+        vx, vy = float(velocity[0]), float(velocity[1])
         x, y = self.ego.position
         low, high = EGO_SIZE / 2 + 1.0, WORLD_SIZE - EGO_SIZE / 2 - 1.0
         self.ego.velocity = (vx, vy)
@@ -280,26 +284,31 @@ class Block2DEnv(gym.Env):
                 self.ego.velocity = (vx, vy)
             self.space.step(SUBSTEP)
             x, y = x + vx * SUBSTEP, y + vy * SUBSTEP
+            if self._crush_impulse is not None:
+                vx, vy = self._recoil(np.array([vx, vy]), self._crush_impulse)
+                self._crush_impulse = None
+                self.ego.velocity = (vx, vy)
             v = block.velocity
             speed_sq = v.x * v.x + v.y * v.y
             if speed_sq > max_speed_sq:  # the released code caps dynamic bodies every physics update
                 block.velocity = v * (BLOCK_MAX_SPEED / speed_sq**0.5)
 
-    def _recoil(self, velocity: np.ndarray) -> np.ndarray:
+    def _on_ego_block_contact(self, arbiter, space, data) -> None:
+        """pymunk post-solve callback (only while the ego touches the block): spot a crush."""
+        if arbiter.total_impulse.length > RECOIL_IMPULSE:
+            self._crush_impulse = np.array(arbiter.total_impulse)
+
+    @staticmethod
+    def _recoil(velocity: np.ndarray, impulse: np.ndarray) -> tuple[float, float]:
         """The released "too much force" guard: back off when the ego crushes the block.
 
-        Checked once per env step on the last substep's contacts (the released code blends the
-        commanded velocity, 30 % old / 70 % with 1.5x the impulse-direction component removed).
+        The commanded velocity is blended, 30 % old / 70 % with 1.5x its component along the
+        contact impulse removed; it fires when the block is jammed against a wall.
         """
-        impulses = []
-        self.ego.each_arbiter(lambda arbiter: impulses.append(arbiter.total_impulse))
-        for impulse in impulses:
-            norm = impulse.length
-            if norm > RECOIL_IMPULSE:
-                n = np.array(impulse) / norm
-                target = velocity - 1.5 * np.dot(velocity, n) * n
-                velocity = 0.3 * velocity + 0.7 * target
-        return velocity
+        n = impulse / np.linalg.norm(impulse)
+        target = velocity - 1.5 * np.dot(velocity, n) * n
+        vx, vy = 0.3 * velocity + 0.7 * target
+        return float(vx), float(vy)
 
     def _apply_grab(self, grab: bool) -> None:
         """Tie the rope when asked and within reach; untie it on release."""

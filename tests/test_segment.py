@@ -315,7 +315,7 @@ def write_raw_dataset(root: Path, repo_id: str, episodes=EPISODES, features=RAW_
             contact = contact_from_runs(length, runs)
             for t in range(length):
                 env_state = rng.standard_normal(len(ENV_NAMES)).astype(np.float32)
-                env_state[2:4] = [3.0, 0.0] if contact[t] else [0.0, 0.0]
+                env_state[2:4] = [30.0, 0.0] if contact[t] else [0.0, 0.0]  # px/s, a push
                 frame = {
                     OBS_STATE: rng.standard_normal(5).astype(np.float32),
                     OBS_ENV_STATE: env_state,

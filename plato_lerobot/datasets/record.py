@@ -85,7 +85,7 @@ def make_player(source: str, world: str, env: gym.Env, rng: np.random.Generator)
     return KeyboardPlay(env)
 
 
-def open_dataset(repo_id: str, root: Path, env: gym.Env, video: bool, resume: bool):
+def open_dataset(repo_id: str, root: Path, world: str, env: gym.Env, video: bool, resume: bool):
     """Create the dataset, or reopen it for appending; refuse to silently mix the two."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -100,7 +100,9 @@ def open_dataset(repo_id: str, root: Path, env: gym.Env, video: bool, resume: bo
         return dataset
     if root.exists() and any(root.iterdir()):
         raise FileExistsError(f"{root} exists and is not a LeRobotDataset; choose an empty or new --root.")
-    return LeRobotDataset.create(repo_id, fps=F.FPS, features=dataset_features(env, video), root=root, use_videos=video)
+    return LeRobotDataset.create(
+        repo_id, fps=F.FPS, features=dataset_features(env, video), root=root, robot_type=world, use_videos=video
+    )
 
 
 def record_episode(env, player, dataset, seed: int, video: bool, max_steps: int) -> tuple[int, int, Counter]:
@@ -148,7 +150,7 @@ def record_shard(
 ) -> RecordingStats:
     """Record ``episode_ids`` (episode i plays with seed ``seed + i``) into the dataset at ``root``."""
     env = make_world(world, video)
-    dataset = open_dataset(repo_id, root, env, video, resume)
+    dataset = open_dataset(repo_id, root, world, env, video, resume)
     already = dataset.meta.total_episodes
     todo = episode_ids[already:] if resume else episode_ids  # resuming: episodes 0..already-1 are done
     stats, start = RecordingStats(), time.perf_counter()

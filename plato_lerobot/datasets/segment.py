@@ -21,6 +21,13 @@ The core is pure, vectorised numpy over the concatenated dataset: every function
 arrays plus ``offsets`` (shape ``(E + 1,)``; episode ``e`` owns frames
 ``[offsets[e], offsets[e + 1])``), so tests feed it hand-made sequences. The LeRobot I/O, the
 summary and the CLI are a thin layer at the bottom of the file.
+
+Usage::
+
+    plato-segment --input DIR --output DIR2 [--input-repo-id ID] [--output-repo-id ID2]
+        [--max-interaction-length 80] [--dilate-before 3 --dilate-after 2] [--seed 0]
+        [--false-contact P] [--from-motion --motion-threshold 10]
+        [--plot-timeline EPISODE --plot-path timeline.png]
 """
 
 from __future__ import annotations
@@ -40,6 +47,9 @@ from lerobot.datasets.compute_stats import compute_episode_stats
 from lerobot.utils.constants import HF_LEROBOT_HOME
 from lerobot.utils.utils import flatten_dict
 from tqdm import tqdm
+
+from plato_lerobot.datasets.cards import write_card
+from plato_lerobot.datasets.hub import push_dataset, require_hub_token
 
 from plato_lerobot.features import (
     CONTACT,
@@ -65,6 +75,7 @@ logger = logging.getLogger(__name__)
 MAX_INTERACTION_LENGTH_2D = 80
 MAX_INTERACTION_LENGTH_3D = 100
 FALSE_CONTACT_MAX_LENGTH = 10  # raw steps (1 s): false contacts are short blips
+MOTION_THRESHOLD = 10.0  # Block2D px/s; blocks keep sliding slowly after a push, so not ~0
 VELOCITY_NAMES = ("vx", "vy", "vz")
 POSITION_NAMES = ("x", "y", "z")
 
@@ -638,7 +649,9 @@ def build_parser() -> argparse.ArgumentParser:
         "and write a new LeRobotDataset with per-frame phase, interaction ranges and goals.",
     )
     parser.add_argument("--input", type=Path, help="root folder of the raw play dataset")
-    parser.add_argument("--input-repo-id", help="repo id of the input (a Hub id when --input is not given)")
+    parser.add_argument(
+        "--input-repo-id", help="repo id of the input: a Hub id without --input, else a label (default local/<folder>)"
+    )
     parser.add_argument("--output", type=Path, help="root of the new dataset (default $HF_LEROBOT_HOME/<repo id>)")
     parser.add_argument("--output-repo-id", help="repo id of the new dataset (default <input repo id>_segmented)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --output folder")
@@ -664,9 +677,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--motion-threshold",
         type=float,
-        default=1.0,
-        help="object speed (environment_state units per second; Block2D px/s) that counts as motion",
+        default=MOTION_THRESHOLD,
+        help="object speed that counts as motion, in environment_state units per second (default "
+        f"{MOTION_THRESHOLD}: Block2D px/s, 10 %% of its speed cap; for the 3D worlds in m/s try 0.02)",
     )
+    parser.add_argument("--push-to-hub", action="store_true", help="upload the result with LeRobot's push_to_hub")
+    parser.add_argument("--private", action="store_true", help="create the Hub repo as private")
     parser.add_argument("--plot-timeline", type=int, metavar="EPISODE", help="plot one episode's segmentation")
     parser.add_argument("--plot-path", type=Path, help="PNG path of the plot (default timeline_episode_<E>.png)")
     return parser
@@ -726,7 +742,34 @@ def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, outpu
         path = args.plot_path or Path(f"timeline_episode_{args.plot_timeline}.png")
         plot_timeline(result, raw.contact, raw.offsets, plot_episode, path)
         print(f"timeline of episode {args.plot_timeline} written to {path}")
+    world = dataset.meta.robot_type or "unknown"
+    body = card_body(args, input_repo_id, new, summary(result, raw.offsets, params, n_false))
+    write_card(new, world, body)
+    if args.push_to_hub:
+        push_dataset(new, world, body, private=args.private)
     return new
+
+
+def card_body(args: argparse.Namespace, input_repo_id: str, dataset: LeRobotDataset, stats_text: str) -> str:
+    """What the transform did, for the dataset card."""
+    source = "object motion" if args.from_motion else "the recorded `contact` signal"
+    return "\n".join([
+        "## This dataset",
+        f"Segmented play, made by `plato-segment` from `{input_repo_id}` using {source}: contact dilated over "
+        f"[t-{args.dilate_before}, t+{args.dilate_after}], runs longer than {args.max_interaction_length} steps dropped, "
+        f"goals sampled from each interaction's post-interaction (seed {args.seed}), "
+        f"{args.false_contact:g} % injected false contacts.",
+        "",
+        "```text",
+        stats_text,
+        "```",
+        "",
+        "## Train on it",
+        "```bash",
+        f"lerobot-train --policy.type=plato --dataset.repo_id={dataset.repo_id} --dataset.root={dataset.root} "
+        "--policy.push_to_hub=false",
+        "```",
+    ])
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -734,6 +777,8 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
     input_repo_id, output_repo_id, output = resolve_paths(args, parser)
+    if args.push_to_hub:
+        require_hub_token()  # before the work, not after it
     try:
         run(args, input_repo_id, output_repo_id, output)
     except SegmentationError as error:

@@ -20,6 +20,9 @@ def pytest_configure(config):
     os.environ["SDL_AUDIODRIVER"] = "dummy"
     os.environ["WANDB_MODE"] = "disabled"
     os.environ.setdefault("MPLBACKEND", "Agg")
+    # One BLAS/OpenMP thread per process: tests start several processes on 2 cores, and
+    # oversubscribed torch threads were measured 10-50x slower here.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def pytest_unconfigure(config):

@@ -246,7 +246,7 @@ def test_lerobot_env_factory_and_one_rollout_step():
     cfg = EnvConfig.get_choice_class("plato_block2d")(task="pull_left")
     assert env_to_policy_features(cfg).keys() == {F.ACTION, F.OBS_STATE, F.OBS_ENV_STATE, F.OBS_GOAL}
     envs = make_env(cfg, n_envs=2)
-    vec_env = envs["plato_block2d"][0]
+    vec_env = envs["pull_left"][0]
     try:
         obs, _ = vec_env.reset(seed=[0, 1])
         batch = preprocess_observation(obs)
@@ -280,3 +280,17 @@ def test_keyboard_play_headless():
     assert player.act(obs) is None and player.quit
     player.close()
     main(["--world", "block2d", "--max-steps", "3"])
+
+
+def test_lerobot_env_type_takes_several_tasks_or_all():
+    from lerobot.envs.configs import EnvConfig
+
+    config_class = EnvConfig.get_choice_class("plato_block2d")
+    assert config_class(task="all").task_names() == list(TASKS)
+    envs = config_class(task="tip,lift").create_envs(n_envs=1)
+    assert list(envs) == ["tip", "lift"]
+    assert list(envs["tip"][0].call("task")) == ["tip"]
+    for group in envs.values():
+        group[0].close()
+    with pytest.raises(ValueError, match="Unknown task.*push_up"):
+        config_class(task="push_up").task_names()

@@ -227,7 +227,7 @@ def test_lerobot_train_plato_with_in_training_evaluation_then_rollout_from_the_c
     out = tmp_path / "out"
     log = lerobot_train(play, out, "plato", 4, "--env.type=plato_block2d", "--env.task=push_left",
                         "--env_eval_freq=4", "--eval.n_episodes=1", "--eval.batch_size=1")
-    assert "Eval policy" in log or "eval_s" in log or "pc_success" in log
+    assert "running_success_rate" in log  # the in-training rollout ran
     model = out / "checkpoints" / "last" / "pretrained_model"
     assert not any("sampler" in line for line in (model / "config.json").read_text().splitlines())
     code = (
@@ -262,7 +262,6 @@ def test_resume_continues_the_same_run(play, tmp_path):
         torch.testing.assert_close(a[key], b[key], msg=key)
 
 
-@pytest.mark.slow
 def test_two_process_training_with_torchrun(play, tmp_path):
     if shutil.which("torchrun", path=str(BIN)) is None:
         pytest.skip("torchrun not installed")

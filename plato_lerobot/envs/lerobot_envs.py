@@ -4,12 +4,18 @@ LeRobot builds an env from its config with ``gym.make(config.gym_id, **config.gy
 and maps the observation keys with ``features_map``: ``agent_pos`` -> ``observation.state``,
 ``environment_state`` -> ``observation.environment_state`` and ``goal`` -> ``observation.goal``
 (LeRobot passes extra array keys through as ``observation.<key>``).
+
+``--env.task`` takes one task, a comma-separated list, or ``all``: several tasks become one
+LeRobot task group each (``{task: {0: VectorEnv}}``), so a single ``lerobot-eval`` call reports
+success per task in ``eval_info.json`` (``per_group``).
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, field
 
+import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
@@ -29,34 +35,79 @@ def _features_map() -> dict[str, str]:
     return {F.ACTION: F.ACTION, **F.ENV_TO_DATASET_KEY}
 
 
-@EnvConfig.register_subclass("plato_block2d")
 @dataclass
-class Block2DEnvConfig(EnvConfig):
-    """Block2D (``plato/Block2D-v0``). ``task`` is one of the world's tasks (see ``block2d.TASKS``)."""
+class PlatoEnvConfig(EnvConfig):
+    """What every PLATO world shares: task selection, several tasks per call, the gym kwargs."""
 
-    task: str | None = "push_left"
-    fps: int = F.FPS
-    # Upper bound only: a task episode is truncated by the world after its goal demo + 50 steps.
-    episode_length: int = 200
-    fixed_mass: bool = False
+    episode_length: int = 200  # upper bound only: a task episode ends at its goal demo's length + 50
     render_size: int = 200
-    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(5, 8, 3))
-    features_map: dict[str, str] = field(default_factory=_features_map)
+
+    @property
+    def world_module(self) -> str:
+        """Module that defines the world's ``TASKS`` (imported lazily: plugin import stays light)."""
+        raise NotImplementedError
 
     @property
     def package_name(self) -> str:
         return "plato_lerobot"
 
+    def task_names(self) -> list[str]:
+        """``task`` resolved: one name, a comma-separated list, or ``all`` of the world's tasks."""
+        known = list(importlib.import_module(self.world_module).TASKS)
+        if self.task in (None, "", "all"):
+            return known
+        names = [name.strip() for name in self.task.split(",")]
+        unknown = [name for name in names if name not in known]
+        if unknown:
+            raise ValueError(f"Unknown task(s) {unknown} for --env.type={self.type}; choose from {known} or 'all'.")
+        return names
+
+    def world_kwargs(self) -> dict:
+        """Extra constructor arguments of the world."""
+        return {}
+
+    def gym_kwargs_for(self, task: str) -> dict:
+        return {
+            "task": task,
+            "render_mode": "rgb_array",
+            "render_size": self.render_size,
+            "max_episode_steps": self.episode_length,
+            **self.world_kwargs(),
+        }
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return self.gym_kwargs_for(self.task_names()[0])
+
+    def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, gym.vector.VectorEnv]]:
+        vector_env = gym.vector.AsyncVectorEnv if (use_async_envs and n_envs > 1) else gym.vector.SyncVectorEnv
+        extra = {"context": "forkserver"} if vector_env is gym.vector.AsyncVectorEnv else {}
+        envs = {}
+        for task in self.task_names():
+            kwargs = self.gym_kwargs_for(task)
+            make = lambda kwargs=kwargs: gym.make(self.gym_id, disable_env_checker=True, **kwargs)  # noqa: E731
+            envs[task] = {0: vector_env([make] * n_envs, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **extra)}
+        return envs
+
+
+@EnvConfig.register_subclass("plato_block2d")
+@dataclass
+class Block2DEnvConfig(PlatoEnvConfig):
+    """Block2D (``plato/Block2D-v0``). ``task``: one of ``block2d.TASKS``, a comma-separated list, or ``all``."""
+
+    task: str | None = "push_left"
+    fps: int = F.FPS
+    fixed_mass: bool = False
+    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(5, 8, 3))
+    features_map: dict[str, str] = field(default_factory=_features_map)
+
+    @property
+    def world_module(self) -> str:
+        return "plato_lerobot.envs.block2d"
+
     @property
     def gym_id(self) -> str:
         return "plato/Block2D-v0"
 
-    @property
-    def gym_kwargs(self) -> dict:
-        return {
-            "task": self.task,
-            "fixed_mass": self.fixed_mass,
-            "render_mode": "rgb_array",
-            "render_size": self.render_size,
-            "max_episode_steps": self.episode_length,
-        }
+    def world_kwargs(self) -> dict:
+        return {"fixed_mass": self.fixed_mass}

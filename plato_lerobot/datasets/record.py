@@ -304,6 +304,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
+    import datasets
+
+    datasets.disable_progress_bars()  # one bar per saved episode would bury ours
     if not args.video:
         # LeRobot warns at length when FFmpeg is missing; image-less play datasets never decode video.
         logging.getLogger("lerobot.utils.import_utils").setLevel(logging.ERROR)

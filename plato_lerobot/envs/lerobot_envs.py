@@ -1,4 +1,4 @@
-"""The worlds as LeRobot env types (``--env.type=plato_block2d``), for lerobot-eval and lerobot-train.
+"""The worlds as LeRobot env types (``--env.type=plato_block2d``, ``plato_block3d_flat``, ``plato_block3d_platforms``), for lerobot-eval and lerobot-train.
 
 LeRobot builds an env from its config with ``gym.make(config.gym_id, **config.gym_kwargs)``
 and maps the observation keys with ``features_map``: ``agent_pos`` -> ``observation.state``,
@@ -90,24 +90,72 @@ class PlatoEnvConfig(EnvConfig):
         return envs
 
 
+@dataclass
+class PlatoEnvConfig(EnvConfig):
+    """What every PLATO world's LeRobot config shares; subclasses set ``gym_id`` and the features."""
+
+    task: str | None = None
+    fps: int = F.FPS
+    fixed_mass: bool = False
+    render_size: int = 200
+
+    @property
+    def package_name(self) -> str:
+        return "plato_lerobot"
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {
+            "task": self.task,
+            "fixed_mass": self.fixed_mass,
+            "render_mode": "rgb_array",
+            "render_size": self.render_size,
+            "max_episode_steps": self.episode_length,
+        }
+
+
 @EnvConfig.register_subclass("plato_block2d")
 @dataclass
 class Block2DEnvConfig(PlatoEnvConfig):
-    """Block2D (``plato/Block2D-v0``). ``task``: one of ``block2d.TASKS``, a comma-separated list, or ``all``."""
+    """Block2D (``plato/Block2D-v0``). ``task`` is one of the world's tasks (see ``block2d.TASKS``)."""
 
     task: str | None = "push_left"
-    fps: int = F.FPS
-    fixed_mass: bool = False
+    # Upper bound only: a task episode is truncated by the world after its goal demo + 50 steps.
+    episode_length: int = 200
     features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(5, 8, 3))
     features_map: dict[str, str] = field(default_factory=_features_map)
-
-    @property
-    def world_module(self) -> str:
-        return "plato_lerobot.envs.block2d"
 
     @property
     def gym_id(self) -> str:
         return "plato/Block2D-v0"
 
-    def world_kwargs(self) -> dict:
-        return {"fixed_mass": self.fixed_mass}
+
+@EnvConfig.register_subclass("plato_block3d_flat")
+@dataclass
+class Block3DFlatEnvConfig(PlatoEnvConfig):
+    """Block3D-Flat (``plato/Block3D-Flat-v0``): push_forward/left/backward/right, rotate_pos/neg."""
+
+    task: str | None = "push_left"
+    # Upper bound only: the world truncates after its goal demo (<= 120 steps) + 50 steps.
+    episode_length: int = 200
+    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(15, 15, 7))
+    features_map: dict[str, str] = field(default_factory=_features_map)
+
+    @property
+    def gym_id(self) -> str:
+        return "plato/Block3D-Flat-v0"
+
+
+@EnvConfig.register_subclass("plato_block3d_platforms")
+@dataclass
+class Block3DPlatformsEnvConfig(PlatoEnvConfig):
+    """Block3D-Platforms (``plato/Block3D-Platforms-v0``): push_* (4) and lift_forward/left/backward/right."""
+
+    task: str | None = "lift_forward"
+    episode_length: int = 200
+    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(15, 15, 7))
+    features_map: dict[str, str] = field(default_factory=_features_map)
+
+    @property
+    def gym_id(self) -> str:
+        return "plato/Block3D-Platforms-v0"

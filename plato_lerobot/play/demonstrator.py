@@ -14,10 +14,14 @@ from types import ModuleType
 
 import numpy as np
 
-from plato_lerobot.play import block2d_primitives
+from plato_lerobot.play import block2d_primitives, block3d_primitives
 
 # world name -> its primitive library (Scene, feasible_choices, make_primitive)
-PRIMITIVE_LIBRARIES: dict[str, ModuleType] = {"block2d": block2d_primitives}
+PRIMITIVE_LIBRARIES: dict[str, ModuleType] = {
+    "block2d": block2d_primitives,
+    "block3d_flat": block3d_primitives.flat,  # a namespace with the same three names
+    "block3d_platforms": block3d_primitives.platforms,
+}
 CHAIN_LENGTH = (3, 6)  # randint range: 3-5 primitives per episode
 
 

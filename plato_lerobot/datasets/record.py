@@ -184,6 +184,9 @@ def record_shard(
 
 def _record_worker(kwargs: dict, queue) -> None:
     """Process entry point: record a shard, report its stats (or the error) to the parent."""
+    import datasets
+
+    datasets.disable_progress_bars()
     try:
         queue.put(("ok", kwargs["root"], record_shard(progress=False, **kwargs)))
     except BaseException as error:  # noqa: BLE001  (reported to the parent, which decides)

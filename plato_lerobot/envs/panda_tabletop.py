@@ -271,6 +271,8 @@ class PandaTabletopEnv(gym.Env):
         if self.bullet is None:
             self.bullet = bullet_client.BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
             self.bullet.setAdditionalSearchPath(pybullet_data.getDataPath())
+            # Once per connection: resetSimulation keeps the solver, and setting it prints a line each time.
+            self.bullet.setPhysicsEngineParameter(constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG)
             if self.gui:
                 self.bullet.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
                 self.bullet.resetDebugVisualizerCamera(0.9, 180.0, -35.0, SURFACE_CENTER.tolist())
@@ -286,7 +288,6 @@ class PandaTabletopEnv(gym.Env):
             enableConeFriction=1,
             contactBreakingThreshold=0.001,
             allowedCcdPenetration=0.0,
-            constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG,
         )
         b.setGravity(0.0, 0.0, GRAVITY)
 

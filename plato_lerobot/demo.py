@@ -1,9 +1,13 @@
-"""``plato-demo``: the README's main job on its embedded default.
+"""``plato-demo``: the README's main job on its embedded default (local folders, no Hub).
 
-Plays scripted Block2D play (the demonstrator chaining randomised primitives without resets),
-then checks every evaluation task with its oracle: the goal's own scripted waypoints replayed
-from the restored start. A world whose oracle does not reach its goals cannot grade a policy,
-so this is the first thing to look at after installing.
+1. A quick check of the world: every evaluation task's oracle (the goal's own scripted waypoints
+   replayed from the restored start) must reach its goal, or the world cannot grade a policy.
+2. The ``demo`` preset of ``plato-benchmark`` on Block2D (about 15 minutes on 2 cores): record
+   scripted play, segment it, train PLATO, Play-LMP and Play-GCBC with ``lerobot-train``, evaluate
+   every task with ``lerobot-eval``, and print the table next to the paper's with the paths of
+   results.md / .csv / .json, the bar chart and the latent t-SNE.
+
+Extra arguments go to ``plato-benchmark`` (e.g. ``plato-demo --steps 3000 --seeds 0 1``).
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ from __future__ import annotations
 import argparse
 import collections
 import time
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
@@ -53,26 +58,51 @@ def oracle_success(task: str, episodes: int, seed: int) -> float:
     return successes / episodes
 
 
+def oracle_check(episodes: int, seed: int) -> None:
+    print(f"Oracle success per task (goal demo replayed from the restored start, {episodes} episodes each):")
+    for task in sorted(TASKS):
+        print(f"  {task:<12} {oracle_success(task, episodes, seed):.0%}", flush=True)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--play-episodes", type=int, default=50)
-    parser.add_argument("--task-episodes", type=int, default=20, help="episodes per task for the oracle check")
+    parser.add_argument("--output", type=Path, default=Path("outputs/demo"), help="demo folder (reruns resume)")
+    parser.add_argument("--preset", default="demo", help="benchmark preset (default demo)")
+    parser.add_argument("--oracle-episodes", type=int, default=5, help="episodes per task of the oracle check")
+    parser.add_argument("--no-oracle", action="store_true", help="skip the oracle check")
+    parser.add_argument("--play-summary", type=int, metavar="EPISODES", help="also summarise this much scripted play")
     parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
+    args, rest = parser.parse_known_args(argv)
 
     start = time.perf_counter()
-    play = play_summary(args.play_episodes, args.seed)
-    hours = play["frames"] / F.FPS / 3600
-    print(f"\nScripted play: {args.play_episodes} episodes, {play['frames']} frames ({hours:.2f} h at 10 Hz), "
-          f"{play['contact_frames'] / max(play['frames'], 1):.0%} of frames in contact.")
-    for name, count in play["primitives"].most_common():
-        print(f"  {name:<18} {count:>4}")
+    if args.play_summary:
+        play = play_summary(args.play_summary, args.seed)
+        hours = play["frames"] / F.FPS / 3600
+        print(f"Scripted play: {args.play_summary} episodes, {play['frames']} frames ({hours:.2f} h at 10 Hz), "
+              f"{play['contact_frames'] / max(play['frames'], 1):.0%} of frames in contact.")
+        for name, count in play["primitives"].most_common():
+            print(f"  {name:<18} {count:>4}")
+    if not args.no_oracle:
+        oracle_check(args.oracle_episodes, args.seed)
+        print()
 
-    print(f"\nOracle success per task (goal demo replayed from the restored start, {args.task_episodes} episodes each):")
-    print(f"  {'task':<12} success")
-    for task in tqdm(sorted(TASKS), desc="tasks", unit="task", leave=False):
-        print(f"  {task:<12} {oracle_success(task, args.task_episodes, args.seed):.0%}")
-    print(f"\nDone in {time.perf_counter() - start:.0f} s.")
+    from plato_lerobot.benchmark import cli
+
+    bench_args = cli.build_parser().parse_args(["--world", "block2d", "--preset", args.preset,
+                                                "--output", str(args.output), *rest])
+    if bench_args.background:
+        cli.detach(["--world", "block2d", "--preset", args.preset, "--output", str(args.output), *rest], args.output)
+        return
+    try:
+        outcome = cli.run_benchmark("block2d", cli.resolve_preset(bench_args), args.output, jobs=bench_args.jobs,
+                                    tsne=not bench_args.no_tsne, quiet=bench_args.quiet)
+    except cli.StageFailed as error:
+        print(f"\nplato-demo stopped: {error}\nRerun `plato-demo` to continue: finished stages are kept.")
+        raise SystemExit(1) from None
+    cli.print_summary(outcome)
+    print(f"plato-demo done in {(time.perf_counter() - start) / 60:.1f} min. Next: open {args.output / 'results.md'}, "
+          f"or load {args.output / 'runs/plato/seed0/train/checkpoints/last/pretrained_model'} in "
+          "examples/pretrained_plato.ipynb (PLATO_CHECKPOINT=...).")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,164 @@
+"""``plato-benchmark``: record -> segment -> lerobot-train (methods x seeds) -> lerobot-eval (all tasks)
+-> results.md / results.csv / results.json, success_bars.png and latents_tsne.png.
+
+    plato-benchmark --world block2d --preset smoke --output outputs/bench_smoke
+    plato-benchmark --world block2d --preset cpu --output outputs/bench_cpu --background   # resumable
+    plato-benchmark --world block2d --preset paper --output outputs/bench_paper --device cuda
+
+Budgets override the preset: --steps, --batch-size, --hours-of-play, --episodes-per-task, --seeds 0 1 2,
+--methods plato play_lmp play_gcbc plato_pre plato_r. Rerunning the same command skips every
+finished stage (data, each training, each evaluation) and resumes an interrupted training.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import importlib
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from plato_lerobot.benchmark import latents, results
+from plato_lerobot.benchmark.presets import METHODS, PAPER, PRESETS, WORLDS, Preset
+from plato_lerobot.benchmark.runner import Benchmark, RunKey, StageFailed, as_dict, read_json, write_json
+
+HELDOUT_SEED = 10_000
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="plato-benchmark", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--world", default="block2d", choices=sorted(WORLDS))
+    parser.add_argument("--preset", default="smoke", choices=sorted(PRESETS))
+    parser.add_argument("--output", type=Path, required=True, help="benchmark folder (reused: finished stages kept)")
+    parser.add_argument("--methods", nargs="+", choices=METHODS, help="default: the preset's")
+    parser.add_argument("--seeds", nargs="+", type=int, help="training seeds (default: the preset's)")
+    parser.add_argument("--steps", type=int, help="training steps per run")
+    parser.add_argument("--batch-size", type=int, help="training batch size")
+    parser.add_argument("--hours-of-play", type=float, help="hours of scripted play to record (10 Hz)")
+    parser.add_argument("--episodes-per-task", type=int, help="evaluation episodes per task and run")
+    parser.add_argument("--eval-batch-size", type=int, help="vectorised envs per lerobot-eval batch")
+    parser.add_argument("--device", help="cpu / cuda / mps (default: the preset's)")
+    parser.add_argument("--jobs", type=int, default=1, help="runs (train + eval) in parallel")
+    parser.add_argument("--no-tsne", action="store_true", help="skip the latent t-SNE figure")
+    parser.add_argument("--background", action="store_true",
+                        help="detach: run in the background, output to <output>/benchmark.log")
+    parser.add_argument("--quiet", action="store_true")
+    return parser
+
+
+def resolve_preset(args: argparse.Namespace) -> Preset:
+    preset = PRESETS[args.preset].with_overrides(
+        steps=args.steps, batch_size=args.batch_size, hours_of_play=args.hours_of_play,
+        episodes_per_task=args.episodes_per_task, eval_batch_size=args.eval_batch_size, device=args.device,
+        seeds=tuple(args.seeds) if args.seeds else None, methods=tuple(args.methods) if args.methods else None,
+    )
+    return preset
+
+
+def world_tasks(world: str) -> list[str]:
+    if world in PAPER:
+        return list(PAPER[world]["tasks"])
+    return list(importlib.import_module(WORLDS[world]["module"]).TASKS)
+
+
+def detach(argv: list[str], output: Path) -> None:
+    output.mkdir(parents=True, exist_ok=True)
+    log = output / "benchmark.log"
+    rest = [a for a in argv if a != "--background"]
+    with open(log, "a") as handle:
+        process = subprocess.Popen([sys.executable, "-m", "plato_lerobot.benchmark.cli", *rest], stdout=handle,
+                                   stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True,
+                                   env={**os.environ, "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1")})
+    print(f"plato-benchmark running in the background (pid {process.pid}); progress: tail -f {log}\n"
+          f"Rerun the same command (without --background to watch) to resume after an interruption.")
+
+
+def run_benchmark(world: str, preset: Preset, output: Path, jobs: int = 1, tsne: bool = True,
+                  quiet: bool = False) -> dict:
+    """The whole matrix; returns {"results": ..., "paths": {...}, "seconds": ...}."""
+    started = time.perf_counter()
+    bench = Benchmark(output, world, preset, quiet=quiet)
+    say = bench.say
+    previous = read_json(bench.out / "benchmark.json")
+    if previous and previous.get("preset", {}).get("hours_of_play") != preset.hours_of_play:
+        raise SystemExit(f"{output} holds a benchmark with {previous['preset']['hours_of_play']} h of play; "
+                         f"use another --output for {preset.hours_of_play} h.")
+    write_json(bench.out / "benchmark.json", {"world": world, "preset": as_dict(preset)})
+    keys = [RunKey(m, s) for m in preset.methods for s in preset.seeds]
+    say(f"plato-benchmark: {world}, preset {preset.name} ({preset.description})\n"
+        f"  methods {list(preset.methods)}, seeds {list(preset.seeds)}, {preset.hours_of_play} h of play, "
+        f"{preset.episodes_per_task} episodes per task, output {bench.out}")
+
+    say("[data] training play")
+    dataset = bench.play_data("play", preset.hours_of_play, seed=0)
+    heldout = None
+    latent_methods = [m for m in ("plato", "play_lmp") if m in preset.methods]
+    if tsne and latent_methods:
+        if preset.heldout_hours > 0:
+            say("[data] held-out play for the latent t-SNE")
+            heldout = bench.play_data("heldout", preset.heldout_hours, seed=HELDOUT_SEED)
+        else:  # smoke: no held-out recording, the t-SNE shows the training play's interactions
+            heldout = dataset
+
+    trainings, evals = [], []
+
+    def one(index_key):
+        index, key = index_key
+        say(f"[run {index + 1}/{len(keys)}] {key.name}")
+        trained = bench.train(key, dataset)
+        evaluated = bench.evaluate(key)
+        return trained, evaluated
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        for trained, evaluated in pool.map(one, enumerate(keys)):
+            trainings.append(trained)
+            evals.append(evaluated)
+
+    say("[results]")
+    tasks = world_tasks(world)
+    table = results.aggregate(world, tasks, list(preset.methods), trainings, evals, as_dict(preset))
+    paths = results.write_all(table, bench.out)
+    if heldout is not None:
+        checkpoints = {m: bench.checkpoint(RunKey(m, preset.seeds[0])) for m in latent_methods}
+        figure = latents.latent_figure(checkpoints, heldout[0], bench.out / "latents_tsne.png", preset.tsne_points,
+                                        which="held-out" if preset.heldout_hours > 0 else "training-play")
+        if figure:
+            paths["tsne"] = figure
+    seconds = time.perf_counter() - started
+    write_json(bench.out / "benchmark.json", {"world": world, "preset": as_dict(preset), "seconds": seconds,
+                                              "paths": {k: str(v) for k, v in paths.items()}})
+    return {"results": table, "paths": paths, "seconds": seconds}
+
+
+def print_summary(outcome: dict) -> None:
+    print("\n" + results.markdown(outcome["results"]))
+    print("Files:")
+    for name, path in outcome["paths"].items():
+        print(f"  {name:<5} {path}")
+    print(f"Done in {outcome['seconds'] / 60:.1f} min.")
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    if args.background:
+        detach(argv, args.output)
+        return
+    preset = resolve_preset(args)
+    try:
+        outcome = run_benchmark(args.world, preset, args.output, jobs=args.jobs, tsne=not args.no_tsne,
+                                quiet=args.quiet)
+    except StageFailed as error:
+        print(f"\nplato-benchmark stopped: {error}\nFix it and rerun the same command: finished stages are kept.",
+              file=sys.stderr)
+        raise SystemExit(1) from None
+    print_summary(outcome)
+
+
+if __name__ == "__main__":
+    main()

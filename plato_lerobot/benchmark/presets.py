@@ -1,0 +1,108 @@
+"""Benchmark presets (budgets) and the paper's numbers to put side by side (reference spec §10).
+
+Measured on the shared 2-core development machine (OMP_NUM_THREADS=1): see the issue-5 note
+for the wall times of ``smoke`` and ``demo``. ``cpu`` is sized for 3 methods x 3 seeds within
+2 hours on 2 cores; ``paper`` is the paper's scale (15 h of scripted play, the configs'
+batch 1024 x 100k steps) for a GPU.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+METHODS = ("plato", "play_lmp", "play_gcbc", "plato_pre", "plato_r")
+DEFAULT_METHODS = ("plato", "play_lmp", "play_gcbc")
+METHOD_NAMES = {
+    "plato": "PLATO",
+    "plato_pre": "PLATO-PRE",
+    "plato_r": "PLATO-R",
+    "play_lmp": "Play-LMP",
+    "play_gcbc": "Play-GCBC",
+}
+
+
+@dataclass(frozen=True)
+class Preset:
+    """One benchmark budget. ``steps``/``batch_size`` None: the world's config (configs/<world>/<m>.json)."""
+
+    name: str
+    hours_of_play: float
+    heldout_hours: float  # held-out play for the latent t-SNE (a different recording seed)
+    steps: int | None
+    batch_size: int | None
+    episodes_per_task: int
+    seeds: tuple[int, ...]
+    methods: tuple[str, ...] = DEFAULT_METHODS
+    eval_batch_size: int = 10
+    device: str = "cpu"
+    record_workers: int = 1
+    num_workers: int = 0
+    log_freq: int = 50
+    tsne_points: int = 300
+    description: str = ""
+
+    def with_overrides(self, **overrides) -> Preset:
+        return replace(self, **{k: v for k, v in overrides.items() if v is not None})
+
+
+PRESETS: dict[str, Preset] = {
+    "smoke": Preset(
+        "smoke", hours_of_play=0.03, heldout_hours=0.0, steps=10, batch_size=8, episodes_per_task=2,
+        seeds=(0,), eval_batch_size=2, log_freq=5, tsne_points=100,
+        description="a few minutes on 2 cores: checks every stage, numbers mean nothing",
+    ),
+    "demo": Preset(
+        "demo", hours_of_play=0.5, heldout_hours=0.1, steps=1500, batch_size=32, episodes_per_task=10,
+        seeds=(0,), eval_batch_size=10, log_freq=100, tsne_points=300,
+        description="about 15 minutes on 2 cores: the README's main job (1 seed, short training)",
+    ),
+    "cpu": Preset(
+        "cpu", hours_of_play=2.0, heldout_hours=0.2, steps=3000, batch_size=64, episodes_per_task=20,
+        seeds=(0, 1, 2), eval_batch_size=10, record_workers=2, log_freq=200, tsne_points=400,
+        description="3 methods x 3 seeds within 2 hours on 2 cores; resumable, run it in the background",
+    ),
+    "paper": Preset(
+        "paper", hours_of_play=15.0, heldout_hours=0.5, steps=None, batch_size=None, episodes_per_task=100,
+        seeds=(0, 1, 2), methods=METHODS, eval_batch_size=50, device="cuda", record_workers=8, num_workers=4,
+        log_freq=200, tsne_points=500,
+        description="the paper's scale (15 h scripted play, batch 1024 x 100k steps, 5 methods x 3 seeds), for a GPU",
+    ),
+}
+
+# --- the paper's numbers (reference spec §10), success %, mean (std-err) over 3 seeds --------
+# world -> (task columns in our names, paper column titles, {method: [(mean, se), ...]})
+PAPER: dict[str, dict] = {
+    "block2d": {
+        "source": "PLATO (CoRL 2022) Table: Block2D, scripted play (reference spec §10.1)",
+        "tasks": ["push_left", "push_right", "pull_left", "pull_right", "lift", "tip", "side_rotate"],
+        "titles": ["Push-L", "Push-R", "Pull-L", "Pull-R", "Lift", "Tip", "Side-Rot"],
+        "methods": {
+            "play_gcbc": [(74.4, 4.4), (84.5, 2.9), (30.0, 4.8), (18.6, 3.4), (47.8, 2.6), (72.8, 3.8), (37.3, 1.0)],
+            "play_lmp": [(87.5, 1.5), (89.9, 1.0), (36.5, 8.5), (17.9, 4.0), (42.0, 2.6), (81.0, 2.0), (29.0, 2.7)],
+            "plato_r": [(83.9, 4.0), (86.6, 6.12), (25.4, 4.5), (38.1, 0.5), (50.2, 4.0), (79.4, 2.6), (44.2, 2.7)],
+            "plato_pre": [(95.9, 1.9), (95.7, 1.0), (66.0, 11.9), (67.1, 7.4), (80.9, 7.1), (84.3, 1.6), (59.0, 0.9)],
+            "plato": [(99.1, 0.5), (98.8, 1.2), (69.0, 3.8), (81.4, 3.0), (71.5, 2.3), (86.9, 3.6), (73.8, 1.0)],
+        },
+    },
+}
+
+# world -> (LeRobot env type, world module with TASKS, configs folder)
+WORLDS: dict[str, dict] = {
+    "block2d": {"env_type": "plato_block2d", "module": "plato_lerobot.envs.block2d", "configs": "block2d"},
+}
+
+
+def paper_value(world: str, method: str, task: str) -> tuple[float, float] | None:
+    table = PAPER.get(world)
+    if not table or method not in table["methods"] or task not in table["tasks"]:
+        return None
+    return table["methods"][method][table["tasks"].index(task)]
+
+
+def task_title(world: str, task: str) -> str:
+    table = PAPER.get(world)
+    if table and task in table["tasks"]:
+        return table["titles"][table["tasks"].index(task)]
+    return task
+
+

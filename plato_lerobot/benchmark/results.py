@@ -1,0 +1,144 @@
+"""Tables (results.md / .csv / .json) and the paper-style grouped bar chart."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from plato_lerobot.benchmark.presets import METHOD_NAMES, PAPER, paper_value, task_title
+
+
+def mean_se(values: list[float]) -> tuple[float, float | None]:
+    """Mean and standard error (std with ddof 1 / sqrt(n)); se None with one value."""
+    array = np.asarray(values, dtype=float)
+    if len(array) == 0:
+        return float("nan"), None
+    if len(array) == 1:
+        return float(array[0]), None
+    return float(array.mean()), float(array.std(ddof=1) / math.sqrt(len(array)))
+
+
+def fmt(mean: float, se: float | None) -> str:
+    if mean != mean:  # nan
+        return "-"
+    return f"{mean:.1f} ({se:.1f})" if se is not None else f"{mean:.1f}"
+
+
+def aggregate(world: str, tasks: list[str], methods: list[str], trainings: list[dict], evals: list[dict],
+              preset: dict) -> dict:
+    """Everything results.* show: per method x task success % mean (se) over seeds, paper values, timing."""
+    rows = []
+    for method in methods:
+        runs = [e for e in evals if e["method"] == method]
+        trains = [t for t in trainings if t["method"] == method]
+        per_task = {}
+        for task in tasks:
+            values = [100.0 * r["tasks"][task]["success"] for r in runs if task in r["tasks"]]
+            episodes = sum(r["tasks"][task]["n_episodes"] for r in runs if task in r["tasks"])
+            mean, se = mean_se(values)
+            paper = paper_value(world, method, task)
+            per_task[task] = {"mean": mean, "se": se, "per_seed": values, "n_seeds": len(values),
+                              "n_episodes": episodes, "paper_mean": paper[0] if paper else None,
+                              "paper_se": paper[1] if paper else None}
+        means = [v["mean"] for v in per_task.values() if v["mean"] == v["mean"]]
+        train_s = mean_se([t["train_s"] for t in trains])
+        sps = mean_se([t["samples_per_s"] for t in trains])
+        rows.append({
+            "method": method, "name": METHOD_NAMES.get(method, method), "seeds": sorted(r["seed"] for r in runs),
+            "tasks": per_task, "average": float(np.mean(means)) if means else float("nan"),
+            "train_s_mean": train_s[0], "train_s_se": train_s[1], "samples_per_s_mean": sps[0],
+            "samples_per_s_se": sps[1], "steps": trains[0]["steps"] if trains else None,
+            "batch_size": trains[0]["batch_size"] if trains else None,
+            "eval_s_mean": mean_se([r["eval_s"] for r in runs])[0],
+        })
+    return {"world": world, "tasks": tasks, "titles": [task_title(world, t) for t in tasks], "preset": preset,
+            "paper_source": PAPER.get(world, {}).get("source"), "methods": rows}
+
+
+def markdown(results: dict) -> str:
+    tasks, titles = results["tasks"], results["titles"]
+    preset = results["preset"]
+    lines = [
+        f"# PLATO benchmark: {results['world']}, preset `{preset['name']}`",
+        "",
+        f"Success % per task, mean (std-err) over seeds {preset['seeds']}, {preset['episodes_per_task']} "
+        f"episodes per task and seed (`lerobot-eval`); **paper** rows: "
+        f"{results['paper_source'] or 'none for this world'}. Play: {preset['hours_of_play']} h scripted.",
+        "",
+        "| method | " + " | ".join(titles) + " | avg |",
+        "|---|" + "---|" * (len(tasks) + 1),
+    ]
+    for row in results["methods"]:
+        cells = [fmt(row["tasks"][t]["mean"], row["tasks"][t]["se"]) for t in tasks]
+        lines.append(f"| {row['name']} (ours) | " + " | ".join(cells) + f" | {fmt(row['average'], None)} |")
+        if any(row["tasks"][t]["paper_mean"] is not None for t in tasks):
+            paper = [fmt(row["tasks"][t]["paper_mean"], row["tasks"][t]["paper_se"])
+                     if row["tasks"][t]["paper_mean"] is not None else "-" for t in tasks]
+            avg = np.mean([row["tasks"][t]["paper_mean"] for t in tasks if row["tasks"][t]["paper_mean"] is not None])
+            lines.append(f"| {row['name']} (paper) | " + " | ".join(paper) + f" | {avg:.1f} |")
+    lines += ["", "| method | steps x batch | training time (s) | samples/s | eval time per seed (s) |",
+              "|---|---|---|---|---|"]
+    for row in results["methods"]:
+        lines.append(f"| {row['name']} | {row['steps']} x {row['batch_size']} | "
+                     f"{fmt(row['train_s_mean'], row['train_s_se'])} | "
+                     f"{fmt(row['samples_per_s_mean'], row['samples_per_s_se'])} | {row['eval_s_mean']:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_all(results: dict, out: Path) -> dict[str, Path]:
+    out = Path(out)
+    paths = {"md": out / "results.md", "csv": out / "results.csv", "json": out / "results.json"}
+    paths["md"].write_text(markdown(results))
+    paths["json"].write_text(json.dumps(results, indent=2, default=float))
+    with open(paths["csv"], "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["world", "method", "task", "success_mean", "success_se", "n_seeds", "n_episodes",
+                         "paper_mean", "paper_se", "train_s_mean", "samples_per_s_mean"])
+        for row in results["methods"]:
+            for task in results["tasks"]:
+                v = row["tasks"][task]
+                writer.writerow([results["world"], row["method"], task, _num(v["mean"]), _num(v["se"]), v["n_seeds"],
+                                 v["n_episodes"], _num(v["paper_mean"]), _num(v["paper_se"]),
+                                 _num(row["train_s_mean"]), _num(row["samples_per_s_mean"])])
+    paths["bars"] = bar_chart(results, out / "success_bars.png")
+    return paths
+
+
+def _num(value) -> str:
+    return "" if value is None or value != value else f"{value:.3f}"
+
+
+def bar_chart(results: dict, path: Path) -> Path:
+    """Grouped bars: x = task, one bar per method (error bar = std-err), paper values as diamonds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks, titles, rows = results["tasks"], results["titles"], results["methods"]
+    width = 0.8 / max(len(rows), 1)
+    x = np.arange(len(tasks))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.3 * len(tasks) + 2), 3.8))
+    colours = plt.get_cmap("tab10")
+    for i, row in enumerate(rows):
+        offset = x - 0.4 + width * (i + 0.5)
+        means = [row["tasks"][t]["mean"] for t in tasks]
+        errors = [row["tasks"][t]["se"] or 0.0 for t in tasks]
+        ax.bar(offset, means, width, yerr=errors, capsize=2, color=colours(i), label=row["name"])
+        paper = [row["tasks"][t]["paper_mean"] for t in tasks]
+        if any(p is not None for p in paper):
+            ax.scatter(offset, [np.nan if p is None else p for p in paper], marker="D", s=14, color="black",
+                       zorder=3, label="paper" if i == 0 else None)
+    ax.set_xticks(x, titles)
+    ax.set_ylim(0, 105)
+    ax.set_ylabel("success %")
+    ax.set_title(f"{results['world']}: success per task ({results['preset']['name']} preset; diamonds: paper)")
+    ax.legend(fontsize=8, ncol=min(len(rows) + 1, 6), loc="upper center", bbox_to_anchor=(0.5, -0.1))
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -1,0 +1,321 @@
+"""The run matrix: the real ``plato-record`` / ``plato-segment`` / ``lerobot-train`` / ``lerobot-eval``
+commands as subprocesses, one folder per stage, each finished stage kept (resumable).
+
+Layout under ``--output``::
+
+    data/play, data/play_segmented            training play (+ ``*.done.json`` markers)
+    data/heldout, data/heldout_segmented      held-out play (another seed) for the latent t-SNE
+    runs/<method>/seed<k>/train               lerobot-train output_dir (checkpoints/last/pretrained_model)
+    runs/<method>/seed<k>/train.done.json     training wall time, samples/s, steps, batch
+    runs/<method>/seed<k>/eval                lerobot-eval output_dir (eval_info.json, videos)
+    runs/<method>/seed<k>/eval.done.json      per-task success parsed from eval_info.json ``per_group``
+    logs/*.log                                every command's full output
+
+A rerun skips every stage whose ``.done.json`` exists; an interrupted training resumes from its
+last checkpoint with ``lerobot-train --config_path=.../train_config.json --resume=true``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from plato_lerobot.benchmark.presets import WORLDS, Preset
+
+BIN = Path(sys.executable).parent
+REPO_CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+LOG_LINE = re.compile(r"step:\S+ .*?updt_s:(?P<updt>[\d.]+) data_s:(?P<data>[\d.]+)")
+PROGRESS = re.compile(r"(\d+)/(\d+) \[")
+
+
+class StageFailed(RuntimeError):
+    pass
+
+
+def command_path(name: str) -> str:
+    local = BIN / name
+    if local.exists():
+        return str(local)
+    found = shutil.which(name)
+    if not found:
+        raise FileNotFoundError(f"command {name!r} not found next to {sys.executable} nor on PATH")
+    return found
+
+
+def child_env() -> dict:
+    env = dict(os.environ)
+    env.setdefault("OMP_NUM_THREADS", "1")
+    env.setdefault("HF_HUB_OFFLINE", "1")
+    env.setdefault("TOKENIZERS_PARALLELISM", "false")
+    return env
+
+
+def read_json(path: Path):
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def write_json(path: Path, value) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(value, indent=2))
+    tmp.replace(path)
+
+
+def policy_overrides(world: str, method: str, device: str) -> list[str]:
+    """``--policy.<field>=<value>`` for the world's config (configs/<world>/<method>.json), if any."""
+    path = REPO_CONFIGS / WORLDS[world]["configs"] / f"{method}.json"
+    config = read_json(path)
+    if not config:
+        return []
+    flags = []
+    for key, value in config.get("policy", {}).items():
+        if key in ("type", "device", "push_to_hub", "repo_id"):
+            continue
+        if isinstance(value, bool):
+            value = str(value).lower()
+        elif isinstance(value, (list, dict)):
+            continue
+        flags.append(f"--policy.{key}={value}")
+    return flags
+
+
+def config_budget(world: str, method: str) -> tuple[int, int]:
+    """(steps, batch_size) of the world's config for a method (the paper's scale)."""
+    config = read_json(REPO_CONFIGS / WORLDS[world]["configs"] / f"{method}.json") or {}
+    return int(config.get("steps", 100_000)), int(config.get("batch_size", 1024))
+
+
+@dataclass
+class RunKey:
+    method: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.method}/seed{self.seed}"
+
+
+class Benchmark:
+    """One world x preset in one output folder."""
+
+    def __init__(self, output: Path, world: str, preset: Preset, quiet: bool = False):
+        if world not in WORLDS:
+            raise ValueError(f"unknown world {world!r}; the benchmark knows {sorted(WORLDS)}")
+        self.out, self.world, self.preset, self.quiet = Path(output), world, preset, quiet
+        self.env_type = WORLDS[world]["env_type"]
+        (self.out / "logs").mkdir(parents=True, exist_ok=True)
+        self._print_lock = threading.Lock()
+        self.single_task_calls = False  # set when the env type refuses --env.task=all
+
+    # --- helpers -------------------------------------------------------------------------
+
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            with self._print_lock:
+                print(text, flush=True)
+
+    def data(self, name: str) -> Path:
+        return self.out / "data" / name
+
+    def run_dir(self, key: RunKey) -> Path:
+        return self.out / "runs" / key.method / f"seed{key.seed}"
+
+    def checkpoint(self, key: RunKey) -> Path:
+        return self.run_dir(key) / "train" / "checkpoints" / "last" / "pretrained_model"
+
+    def execute(self, label: str, args: list[str], log_name: str, progress: bool = False) -> tuple[str, float]:
+        """Run a command, its output to logs/<log_name>.log; a progress line while it runs."""
+        log = self.out / "logs" / f"{log_name}.log"
+        log.parent.mkdir(parents=True, exist_ok=True)
+        started = time.perf_counter()
+        with open(log, "w") as handle:
+            handle.write("$ " + " ".join(args) + "\n")
+            handle.flush()
+            process = subprocess.Popen(args, stdout=handle, stderr=subprocess.STDOUT, env=child_env())
+            last_report = started
+            while process.poll() is None:
+                time.sleep(1.0)
+                now = time.perf_counter()
+                if progress and now - last_report >= 30 and not self.quiet:
+                    last_report = now
+                    tail = log.read_text(errors="replace")[-4000:]
+                    found = PROGRESS.findall(tail)
+                    where = f" step {found[-1][0]}/{found[-1][1]}" if found else ""
+                    self.say(f"      ... {label}:{where} ({now - started:.0f} s)")
+        seconds = time.perf_counter() - started
+        text = log.read_text(errors="replace")
+        if process.returncode:
+            raise StageFailed(f"{label} failed (exit {process.returncode}); last lines of {log}:\n{text[-3000:]}")
+        return text, seconds
+
+    # --- data ----------------------------------------------------------------------------
+
+    def play_data(self, name: str, hours: float, seed: int) -> tuple[Path, str]:
+        """Record and segment scripted play (skipped when done); returns (segmented root, repo id)."""
+        raw, segmented = self.data(name), self.data(f"{name}_segmented")
+        raw_repo, seg_repo = f"local/{self.world}_{name}", f"local/{self.world}_{name}_segmented"
+        raw_done, seg_done = raw.with_name(f"{name}.done.json"), segmented.with_name(f"{name}_segmented.done.json")
+        if not raw_done.exists():
+            if raw.exists():
+                shutil.rmtree(raw)
+            self.say(f"  record {hours:g} h of scripted {self.world} play (seed {seed}) -> {raw}")
+            args = [command_path("plato-record"), "--world", self.world, "--hours", str(hours), "--root", str(raw),
+                    "--repo-id", raw_repo, "--seed", str(seed)]
+            if self.preset.record_workers > 1:
+                args += ["--workers", str(self.preset.record_workers)]
+            _, seconds = self.execute(f"record {name}", args, f"record_{name}")
+            write_json(raw_done, {"hours": hours, "seed": seed, "seconds": seconds})
+            self.say(f"    done in {seconds:.0f} s")
+        if not seg_done.exists():
+            if segmented.exists():
+                shutil.rmtree(segmented)
+            self.say(f"  segment -> {segmented}")
+            args = [command_path("plato-segment"), "--input", str(raw), "--input-repo-id", raw_repo,
+                    "--output", str(segmented), "--output-repo-id", seg_repo]
+            _, seconds = self.execute(f"segment {name}", args, f"segment_{name}")
+            write_json(seg_done, {"seconds": seconds})
+            self.say(f"    done in {seconds:.0f} s")
+        return segmented, seg_repo
+
+    # --- training ------------------------------------------------------------------------
+
+    def budget(self, method: str) -> tuple[int, int]:
+        steps, batch = config_budget(self.world, method)
+        return (self.preset.steps or steps), (self.preset.batch_size or batch)
+
+    def train(self, key: RunKey, dataset: tuple[Path, str]) -> dict:
+        run = self.run_dir(key)
+        done = run / "train.done.json"
+        if (result := read_json(done)) is not None:
+            self.say(f"  train {key.name}: done before ({result['train_s']:.0f} s), kept")
+            return result
+        run.mkdir(parents=True, exist_ok=True)
+        out = run / "train"
+        steps, batch = self.budget(key.method)
+        resume_config = self.checkpoint(key) / "train_config.json"
+        if resume_config.exists():
+            self.say(f"  train {key.name}: resuming from {self.checkpoint(key).resolve().parent.name}")
+            args = [command_path("lerobot-train"), f"--config_path={resume_config}", "--resume=true"]
+            resumed = True
+        else:
+            if out.exists():
+                shutil.rmtree(out)
+            self.say(f"  train {key.name}: {steps} steps x batch {batch} on {self.preset.device}")
+            root, repo_id = dataset
+            save_freq = steps if steps <= 2000 else max(steps // 4, 1)
+            args = [
+                command_path("lerobot-train"), f"--policy.type={key.method}", f"--dataset.repo_id={repo_id}",
+                f"--dataset.root={root}", *policy_overrides(self.world, key.method, self.preset.device),
+                f"--policy.device={self.preset.device}", "--policy.push_to_hub=false", f"--batch_size={batch}",
+                f"--steps={steps}", f"--save_freq={save_freq}", f"--log_freq={min(self.preset.log_freq, steps)}",
+                f"--num_workers={self.preset.num_workers}", f"--seed={key.seed}", f"--output_dir={out}",
+                f"--job_name={key.method}_seed{key.seed}", "--wandb.enable=false",
+            ]
+            resumed = False
+        log_name = f"train_{key.method}_seed{key.seed}"
+        text, seconds = self.execute(f"train {key.name}", args, log_name, progress=True)
+        result = {"method": key.method, "seed": key.seed, "steps": steps, "batch_size": batch,
+                  "train_s": seconds, "resumed": resumed, **throughput(text, batch, steps, seconds)}
+        write_json(done, result)
+        self.say(f"    done in {seconds:.0f} s, {result['samples_per_s']:.0f} samples/s")
+        return result
+
+    # --- evaluation ----------------------------------------------------------------------
+
+    def evaluate(self, key: RunKey) -> dict:
+        run = self.run_dir(key)
+        done = run / "eval.done.json"
+        if (result := read_json(done)) is not None:
+            self.say(f"  eval {key.name}: done before, kept")
+            return result
+        out = run / "eval"
+        if out.exists():
+            shutil.rmtree(out)
+        n = self.preset.episodes_per_task
+        batch = max(1, min(self.preset.eval_batch_size, n))
+        self.say(f"  eval {key.name}: all tasks in one lerobot-eval call, {n} episodes each (batch {batch})")
+        log_name = f"eval_{key.method}_seed{key.seed}"
+        try:
+            if self.single_task_calls:
+                raise StageFailed("task 'all' not supported (seen before)")
+            _, seconds = self.execute(f"eval {key.name}", self.eval_args(key, "all", n, batch, out), log_name,
+                                      progress=True)
+            info = json.loads((out / "eval_info.json").read_text())
+        except StageFailed as error:
+            if "'all'" not in str(error):
+                raise
+            # An env type without multi-task support: one lerobot-eval call per task.
+            self.single_task_calls = True
+            self.say("    this env type takes one task per call: one lerobot-eval call per task")
+            seconds, info = 0.0, {"per_task": [], "per_group": {}, "overall": {}}
+            for task in self.tasks:
+                _, took = self.execute(f"eval {key.name} {task}", self.eval_args(key, task, n, batch, out / task),
+                                       f"{log_name}_{task}", progress=True)
+                seconds += took
+                part = json.loads((out / task / "eval_info.json").read_text())
+                for entry in part["per_task"]:
+                    info["per_task"].append({**entry, "task_group": task})
+                info["per_group"][task] = part["overall"]
+            successes = [s for e in info["per_task"] for s in e["metrics"]["successes"]]
+            info["overall"] = {"pc_success": 100.0 * sum(successes) / max(len(successes), 1)}
+        result = {"method": key.method, "seed": key.seed, "eval_s": seconds, **parse_eval_info(info)}
+        write_json(done, result)
+        summary = ", ".join(f"{t} {v['success']:.0%}" for t, v in result["tasks"].items())
+        self.say(f"    done in {seconds:.0f} s: {summary}")
+        return result
+
+    def eval_args(self, key: RunKey, task: str, n: int, batch: int, out: Path) -> list[str]:
+        return [
+            command_path("lerobot-eval"), f"--policy.path={self.checkpoint(key)}", f"--env.type={self.env_type}",
+            f"--env.task={task}", f"--eval.n_episodes={n}", f"--eval.batch_size={batch}",
+            # Async envs spawn one forkserver process per env and task: minutes of imports on 2 cores.
+            "--eval.use_async_envs=false", f"--policy.device={self.preset.device}", f"--output_dir={out}",
+            f"--seed={100_000 + key.seed}",
+        ]
+
+    @property
+    def tasks(self) -> list[str]:
+        import importlib
+
+        return list(importlib.import_module(WORLDS[self.world]["module"]).TASKS)
+
+
+def throughput(log: str, batch: int, steps: int, seconds: float) -> dict:
+    """samples/s = batch / (updt_s + data_s) over the log windows after the first (warm-up)."""
+    windows = [m for line in log.splitlines() if (m := LOG_LINE.search(line))]
+    windows = windows[1:] or windows
+    if windows:
+        step_s = sum(float(m["updt"]) + float(m["data"]) for m in windows) / len(windows)
+        return {"step_s": step_s, "samples_per_s": batch / step_s if step_s > 0 else float("nan")}
+    return {"step_s": seconds / max(steps, 1), "samples_per_s": batch * steps / seconds}
+
+
+def parse_eval_info(info: dict) -> dict:
+    """Per-task success from eval_info.json: ``per_group`` (one LeRobot task group per world task)."""
+    tasks = {}
+    for entry in info.get("per_task", []):
+        group = entry["task_group"]
+        successes = [bool(s) for s in entry["metrics"]["successes"]]
+        slot = tasks.setdefault(group, {"successes": []})
+        slot["successes"] += successes
+    for group, slot in tasks.items():
+        slot["n_episodes"] = len(slot["successes"])
+        slot["success"] = sum(slot["successes"]) / max(len(slot["successes"]), 1)
+    if not tasks:  # fall back on the per-group aggregates
+        for group, value in info.get("per_group", {}).items():
+            tasks[group] = {"success": value["pc_success"] / 100.0, "n_episodes": value["n_episodes"]}
+    videos = {group: value.get("video_paths", [])[:2] for group, value in info.get("per_group", {}).items()}
+    return {"tasks": tasks, "videos": videos, "overall_success": info["overall"]["pc_success"] / 100.0}
+
+
+def as_dict(preset: Preset) -> dict:
+    value = asdict(preset)
+    value["seeds"], value["methods"] = list(preset.seeds), list(preset.methods)
+    return value

@@ -1,0 +1,124 @@
+"""plato-benchmark (issue 5): the smoke preset end to end through the real commands, the results
+files and plots, resuming, and the example script / notebook on the trained PLATO checkpoint."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from plato_lerobot.benchmark.latents import tsne
+from plato_lerobot.benchmark.results import mean_se
+from plato_lerobot.benchmark.runner import parse_eval_info
+
+BIN = Path(sys.executable).parent
+REPO = Path(__file__).resolve().parents[1]
+TASKS = ["push_left", "push_right", "pull_left", "pull_right", "lift", "tip", "side_rotate"]
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def benchmark_command() -> list[str]:
+    script = BIN / "plato-benchmark"
+    return [str(script)] if script.exists() else [sys.executable, "-m", "plato_lerobot.benchmark.cli"]
+
+
+def run(args: list[str], env: dict | None = None, timeout: int = 900) -> str:
+    full_env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1", **(env or {})}
+    done = subprocess.run(args, capture_output=True, text=True, timeout=timeout, env=full_env, cwd=REPO)
+    assert done.returncode == 0, f"{args[:3]} failed:\n{done.stdout[-4000:]}\n{done.stderr[-4000:]}"
+    return done.stdout
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "smoke"
+    stdout = run([*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out)])
+    return out, stdout
+
+
+def test_smoke_preset_end_to_end(smoke):
+    out, stdout = smoke
+    assert "| PLATO (ours) |" in stdout and "| PLATO (paper) |" in stdout
+    results = json.loads((out / "results.json").read_text())
+    assert results["tasks"] == TASKS
+    assert [row["method"] for row in results["methods"]] == ["plato", "play_lmp", "play_gcbc"]
+    for row in results["methods"]:
+        assert row["samples_per_s_mean"] > 0 and row["train_s_mean"] > 0
+        for task in TASKS:
+            cell = row["tasks"][task]
+            assert cell["n_episodes"] == 2 and 0.0 <= cell["mean"] <= 100.0
+            assert cell["paper_mean"] is not None
+    with open(out / "results.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 3 * len(TASKS)
+    assert {r["method"] for r in rows} == {"plato", "play_lmp", "play_gcbc"}
+    assert "Push-L" in (out / "results.md").read_text()
+    for name in ("success_bars.png", "latents_tsne.png"):
+        assert (out / name).read_bytes()[:8] == PNG, name
+    embedding = np.load(out / "latents_tsne.npz")
+    assert embedding["plato"].shape == (len(embedding["labels"]), 2)
+    info = json.loads((out / "runs" / "plato" / "seed0" / "eval" / "eval_info.json").read_text())
+    assert info["per_task"], "lerobot-eval wrote no episodes"
+    for method in ("plato", "play_lmp", "play_gcbc"):
+        assert (out / "runs" / method / "seed0" / "train.done.json").exists()
+        assert (out / "runs" / method / "seed0" / "eval.done.json").exists()
+
+
+def test_rerun_keeps_finished_runs(smoke):
+    out, _ = smoke
+    before = (out / "runs" / "plato" / "seed0" / "train.done.json").read_text()
+    stdout = run([*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--no-tsne"])
+    assert stdout.count("done before") == 6  # 3 trainings + 3 evaluations kept
+    assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before
+
+
+def test_example_script_runs_on_the_checkpoint(smoke, tmp_path):
+    out, _ = smoke
+    checkpoint = out / "runs" / "plato" / "seed0" / "train" / "checkpoints" / "last" / "pretrained_model"
+    stdout = run([sys.executable, str(REPO / "examples" / "pretrained_plato.py")], env={
+        "PLATO_CHECKPOINT": str(checkpoint), "PLATO_TASKS": "push_left,lift", "PLATO_EPISODES": "1",
+        "PLATO_EXAMPLE_OUT": str(tmp_path)})
+    assert "push_left    success" in stdout and "lift         success" in stdout
+    assert (tmp_path / "push_left.gif").read_bytes()[:4] == b"GIF8"
+    assert (tmp_path / "prior_latents.png").read_bytes()[:8] == PNG
+
+
+def test_notebook_matches_the_script():
+    sys.path.insert(0, str(REPO / "examples"))
+    try:
+        from make_notebook import notebook
+    finally:
+        sys.path.pop(0)
+    stored = json.loads((REPO / "examples" / "pretrained_plato.ipynb").read_text())
+    assert stored["cells"] == notebook(REPO / "examples" / "pretrained_plato.py")["cells"], (
+        "examples/pretrained_plato.ipynb is stale: run python examples/make_notebook.py")
+
+
+def test_tsne_separates_clusters():
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.normal(centre, 1.0, (40, 8)) for centre in (0.0, 6.0, 12.0)])
+    y = tsne(x, perplexity=15, iterations=400)
+    labels = np.repeat([0, 1, 2], 40)
+    centres = np.stack([y[labels == k].mean(0) for k in range(3)])
+    spread = max(np.linalg.norm(y[labels == k] - centres[k], axis=1).mean() for k in range(3))
+    gaps = [np.linalg.norm(centres[i] - centres[j]) for i in range(3) for j in range(i + 1, 3)]
+    assert min(gaps) > 3 * spread
+
+
+def test_mean_se_and_eval_parsing():
+    assert mean_se([50.0]) == (50.0, None)
+    mean, se = mean_se([40.0, 60.0])
+    assert mean == 50.0 and abs(se - 10.0) < 1e-9
+    info = {"per_task": [{"task_group": "lift", "task_id": 0, "metrics": {"successes": [True, False, True]}},
+                         {"task_group": "tip", "task_id": 0, "metrics": {"successes": [False]}}],
+            "per_group": {"lift": {"pc_success": 66.7, "n_episodes": 3, "video_paths": ["a.mp4"]}},
+            "overall": {"pc_success": 50.0}}
+    parsed = parse_eval_info(info)
+    assert parsed["tasks"]["lift"]["n_episodes"] == 3 and abs(parsed["tasks"]["lift"]["success"] - 2 / 3) < 1e-9
+    assert parsed["tasks"]["tip"]["success"] == 0.0 and parsed["overall_success"] == 0.5

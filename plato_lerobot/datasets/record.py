@@ -80,9 +80,9 @@ def make_player(source: str, world: str, env: gym.Env, rng: np.random.Generator)
         from plato_lerobot.play.demonstrator import ScriptedPlay
 
         return ScriptedPlay(world, rng)
-    from plato_lerobot.play.keyboard import KeyboardPlay
+    from plato_lerobot.play.keyboard import make_keyboard_player
 
-    return KeyboardPlay(env)
+    return make_keyboard_player(world, env)
 
 
 def open_dataset(repo_id: str, root: Path, world: str, env: gym.Env, video: bool, resume: bool):

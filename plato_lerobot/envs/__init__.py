@@ -12,6 +12,6 @@ WORLDS = {
 if "plato/Block2D-v0" not in gym.registry:
     gym.register(id="plato/Block2D-v0", entry_point="plato_lerobot.envs.block2d:Block2DEnv")
 if "plato/Block3D-Flat-v0" not in gym.registry:
-    gym.register(id="plato/Block3D-Flat-v0", entry_point="plato_lerobot.envs.block3d:Block3DFlatEnv")
+    gym.register(id="plato/Block3D-Flat-v0", entry_point="plato_lerobot.envs.block3d_flat:Block3DFlatEnv")
 if "plato/Block3D-Platforms-v0" not in gym.registry:
-    gym.register(id="plato/Block3D-Platforms-v0", entry_point="plato_lerobot.envs.block3d:Block3DPlatformsEnv")
+    gym.register(id="plato/Block3D-Platforms-v0", entry_point="plato_lerobot.envs.block3d_platforms:Block3DPlatformsEnv")

@@ -90,56 +90,52 @@ class PlatoEnvConfig(EnvConfig):
         return envs
 
 
-@dataclass
-class PlatoEnvConfig(EnvConfig):
-    """What every PLATO world's LeRobot config shares; subclasses set ``gym_id`` and the features."""
-
-    task: str | None = None
-    fps: int = F.FPS
-    fixed_mass: bool = False
-    render_size: int = 200
-
-    @property
-    def package_name(self) -> str:
-        return "plato_lerobot"
-
-    @property
-    def gym_kwargs(self) -> dict:
-        return {
-            "task": self.task,
-            "fixed_mass": self.fixed_mass,
-            "render_mode": "rgb_array",
-            "render_size": self.render_size,
-            "max_episode_steps": self.episode_length,
-        }
-
-
 @EnvConfig.register_subclass("plato_block2d")
 @dataclass
 class Block2DEnvConfig(PlatoEnvConfig):
-    """Block2D (``plato/Block2D-v0``). ``task`` is one of the world's tasks (see ``block2d.TASKS``)."""
+    """Block2D (``plato/Block2D-v0``). ``task``: one of ``block2d.TASKS``, a comma-separated list, or ``all``."""
 
     task: str | None = "push_left"
-    # Upper bound only: a task episode is truncated by the world after its goal demo + 50 steps.
-    episode_length: int = 200
+    fps: int = F.FPS
+    fixed_mass: bool = False
     features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(5, 8, 3))
     features_map: dict[str, str] = field(default_factory=_features_map)
+
+    @property
+    def world_module(self) -> str:
+        return "plato_lerobot.envs.block2d"
 
     @property
     def gym_id(self) -> str:
         return "plato/Block2D-v0"
 
+    def world_kwargs(self) -> dict:
+        return {"fixed_mass": self.fixed_mass}
+
+
+@dataclass
+class Block3DEnvConfig(PlatoEnvConfig):
+    """What the two 3D block worlds share (15-D robot and object state, 7-D waypoint action)."""
+
+    fps: int = F.FPS
+    fixed_mass: bool = False
+    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(15, 15, 7))
+    features_map: dict[str, str] = field(default_factory=_features_map)
+
+    def world_kwargs(self) -> dict:
+        return {"fixed_mass": self.fixed_mass}
+
 
 @EnvConfig.register_subclass("plato_block3d_flat")
 @dataclass
-class Block3DFlatEnvConfig(PlatoEnvConfig):
-    """Block3D-Flat (``plato/Block3D-Flat-v0``): push_forward/left/backward/right, rotate_pos/neg."""
+class Block3DFlatEnvConfig(Block3DEnvConfig):
+    """Block3D-Flat (``plato/Block3D-Flat-v0``). ``task``: one of ``block3d_flat.TASKS``, a comma-separated list, or ``all``."""
 
     task: str | None = "push_left"
-    # Upper bound only: the world truncates after its goal demo (<= 120 steps) + 50 steps.
-    episode_length: int = 200
-    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(15, 15, 7))
-    features_map: dict[str, str] = field(default_factory=_features_map)
+
+    @property
+    def world_module(self) -> str:
+        return "plato_lerobot.envs.block3d_flat"
 
     @property
     def gym_id(self) -> str:
@@ -148,13 +144,14 @@ class Block3DFlatEnvConfig(PlatoEnvConfig):
 
 @EnvConfig.register_subclass("plato_block3d_platforms")
 @dataclass
-class Block3DPlatformsEnvConfig(PlatoEnvConfig):
-    """Block3D-Platforms (``plato/Block3D-Platforms-v0``): push_* (4) and lift_forward/left/backward/right."""
+class Block3DPlatformsEnvConfig(Block3DEnvConfig):
+    """Block3D-Platforms (``plato/Block3D-Platforms-v0``). ``task``: one of ``block3d_platforms.TASKS``, a list, or ``all``."""
 
     task: str | None = "lift_forward"
-    episode_length: int = 200
-    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(15, 15, 7))
-    features_map: dict[str, str] = field(default_factory=_features_map)
+
+    @property
+    def world_module(self) -> str:
+        return "plato_lerobot.envs.block3d_platforms"
 
     @property
     def gym_id(self) -> str:

@@ -23,6 +23,11 @@ Deliberate choices (also in ``docs/notes.md``, "3D worlds"):
 
 from __future__ import annotations
 
+import atexit
+import contextlib
+import os
+import weakref
+import sys
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -65,6 +70,7 @@ START_HEIGHT = 0.35  # m above the surface for a randomised robot start
 KX, KV = 100.0, 20.0
 KQ = 3.0
 KQD = 2.0 * np.sqrt(KQ)
+OSC_REGULARISATION = 1e-6 * np.eye(6)  # keeps the operational-space inertia invertible near singularities
 
 # --- Waypoint P-law (spec §7.2 / §4.3 uniform-velocity mode) -----------------------------
 KP = np.array([30.0, 30.0, 10.0])
@@ -131,6 +137,20 @@ class StartState:
     box_mass: float
 
 
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence C-level prints to stdout (pybullet's "switched solver" banner)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 # --- Small rotation helpers (pybullet quaternions are x, y, z, w) --------------------------
 
 
@@ -192,6 +212,11 @@ def clip_norm(v, max_norm: float) -> np.ndarray:
     return v * (max_norm / n) if n > max_norm else v
 
 
+def push_tasks() -> dict[str, Task]:
+    """The four push tasks both block worlds have (spec §8.3)."""
+    return {f"push_{d}": Task((f"push_{d}",), "position", f"Push the block {d}.") for d in ("forward", "left", "backward", "right")}
+
+
 def is_success(task: Task, object_state: np.ndarray, goal: np.ndarray) -> bool:
     """Spec §8.2: object within 0.025 m of the goal position, or within 15 degrees of its orientation."""
     if task.criterion == "position":
@@ -230,6 +255,7 @@ class PandaTabletopEnv(gym.Env):
         render_mode: str | None = "rgb_array",
         render_size: int = 200,
         gui: bool = False,
+        num_substeps: int = NUM_SUBSTEPS,
     ):
         if task is not None and task not in self.TASKS:
             raise ValueError(f"Unknown {type(self).__name__} task {task!r}; choose one of {sorted(self.TASKS)} or None for free play.")
@@ -242,6 +268,7 @@ class PandaTabletopEnv(gym.Env):
         self.render_mode = render_mode
         self.render_size = render_size
         self.gui = gui or render_mode == "human"
+        self.num_substeps = num_substeps  # spec 40; fewer is faster but is not the released physics
 
         limit = np.float32(np.finfo(np.float32).max)
         state_space = lambda n: spaces.Box(-limit, limit, shape=(n,), dtype=np.float32)  # noqa: E731
@@ -261,6 +288,7 @@ class PandaTabletopEnv(gym.Env):
         self.bullet: bullet_client.BulletClient | None = None
         self.robot = self.box = None
         self.walls: list[int] = []
+        _LIVE_ENVS.add(self)
 
     @property
     def task_description(self) -> str:
@@ -271,8 +299,6 @@ class PandaTabletopEnv(gym.Env):
         if self.bullet is None:
             self.bullet = bullet_client.BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
             self.bullet.setAdditionalSearchPath(pybullet_data.getDataPath())
-            # Once per connection: resetSimulation keeps the solver, and setting it prints a line each time.
-            self.bullet.setPhysicsEngineParameter(constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG)
             if self.gui:
                 self.bullet.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
                 self.bullet.resetDebugVisualizerCamera(0.9, 180.0, -35.0, SURFACE_CENTER.tolist())
@@ -282,13 +308,15 @@ class PandaTabletopEnv(gym.Env):
         """Spec §2.1. Set on every build (``resetSimulation`` would silently restore 50 iterations)."""
         b.setPhysicsEngineParameter(
             fixedTimeStep=TIME_STEP,
-            numSubSteps=NUM_SUBSTEPS,
+            numSubSteps=self.num_substeps,
             numSolverIterations=SOLVER_ITERATIONS,
             globalCFM=1e-6,
             enableConeFriction=1,
             contactBreakingThreshold=0.001,
             allowedCcdPenetration=0.0,
         )
+        with _quiet_stdout():  # resetSimulation restores the default solver; pybullet prints on every switch
+            b.setPhysicsEngineParameter(constraintSolverType=pybullet.CONSTRAINT_SOLVER_LCP_DANTZIG)
         b.setGravity(0.0, 0.0, GRAVITY)
 
     def _static_box(self, b, centre, half_extents, color) -> int:
@@ -424,7 +452,7 @@ class PandaTabletopEnv(gym.Env):
         jac = np.vstack([np.array(jac_lin)[:, :7], np.array(jac_ang)[:, :7]])
         mass = np.array(b.calculateMassMatrix(self.robot, q))[:7, :7]
         mass_inv = np.linalg.inv(mass)
-        op_mass = np.linalg.pinv(jac @ mass_inv @ jac.T, rcond=1e-4)
+        op_mass = np.linalg.inv(jac @ mass_inv @ jac.T + OSC_REGULARISATION)
         error = np.concatenate([target_pos - self.ee_pos, orientation_error(target_quat, self.ee_quat)])
         twist = np.concatenate([self.ee_vel, self.ee_angvel])
         tau_task = jac.T @ (op_mass @ (KX * error - KV * twist))
@@ -576,7 +604,7 @@ class PandaTabletopEnv(gym.Env):
         if self.bullet is None:
             return np.zeros((self.render_size, self.render_size, 3), np.uint8)
         b = self.bullet
-        view = b.computeViewMatrix([0.42, -0.45, 0.75], [0.42, 0.15, TABLE_TOP_Z], [0, 0, 1])
+        view = b.computeViewMatrix([0.80, -0.22, 0.78], [0.40, 0.14, TABLE_TOP_Z], [0, 0, 1])
         projection = b.computeProjectionMatrixFOV(50.0, 1.0, 0.05, 3.0)
         renderer = pybullet.ER_BULLET_HARDWARE_OPENGL if self.gui else pybullet.ER_TINY_RENDERER
         _, _, rgba, _, _ = b.getCameraImage(self.render_size, self.render_size, view, projection, renderer=renderer)
@@ -589,5 +617,16 @@ class PandaTabletopEnv(gym.Env):
                 self.bullet.disconnect()
             except pybullet.error:
                 pass
+            self.bullet._client = -1  # so BulletClient.__del__ does not disconnect again at shutdown
             self.bullet = None
         self.robot = self.box = None
+
+
+_LIVE_ENVS: weakref.WeakSet[PandaTabletopEnv] = weakref.WeakSet()
+
+
+@atexit.register
+def _disconnect_before_shutdown() -> None:
+    """Disconnect pybullet clients while ``os`` is still importable (BulletClient.__del__ needs it)."""
+    for env in list(_LIVE_ENVS):
+        env.close()

@@ -10,14 +10,14 @@ so the recorder writes both the same way.
 
 from __future__ import annotations
 
-from types import ModuleType
+from types import ModuleType, SimpleNamespace
 
 import numpy as np
 
 from plato_lerobot.play import block2d_primitives, block3d_primitives
 
-# world name -> its primitive library (Scene, feasible_choices, make_primitive)
-PRIMITIVE_LIBRARIES: dict[str, ModuleType] = {
+# world name -> its primitive library: anything with Scene, feasible_choices and make_primitive
+PRIMITIVE_LIBRARIES: dict[str, ModuleType | SimpleNamespace] = {
     "block2d": block2d_primitives,
     "block3d_flat": block3d_primitives.flat,  # a namespace with the same three names
     "block3d_platforms": block3d_primitives.platforms,

@@ -1,10 +1,14 @@
-"""Keyboard play for people (the paper's human play): arrow keys move, ``g`` holds the tether.
+"""Keyboard play for people (the paper's human play), in every world.
 
-:class:`KeyboardPlay` has the same ``reset`` / ``act`` / ``task`` interface as the scripted
-demonstrator, so the recorder writes human play exactly like scripted play. Keys move the ego
-at 120 px/s (low-pass filtered 50/50 with the previous command, as the released teleop); the
-command is emitted as the waypoint whose P-law velocity is that command, so datasets always
-hold waypoint actions. ``Esc`` or closing the window ends the session, ``r`` ends the episode.
+Block2D: arrow keys move, ``g`` holds the tether (as in the paper). The 3D worlds
+(:mod:`plato_lerobot.play.keyboard3d`): arrows move the gripper in x/y, ``w``/``s`` up/down,
+``q``/``e`` yaw, ``g`` closes. Everywhere ``r`` ends the episode and ``Esc`` (or closing the
+window) ends the session.
+
+A player has the same ``reset`` / ``act`` / ``task`` interface as the scripted demonstrator, so
+the recorder writes human play exactly like scripted play. Held keys give a velocity, low-pass
+filtered 50/50 with the previous command as in the released teleop, and it is emitted as the
+waypoint whose P-law velocity is that command, so datasets always hold waypoint actions.
 
 Key state comes from pygame *events* rather than ``pygame.key.get_pressed`` so that the same
 code runs headless under SDL's dummy video driver, where tests post the key events.
@@ -22,10 +26,15 @@ TELEOP_SPEED = 120.0  # px/s
 COMMAND_SMOOTHING = 0.5
 
 
-class KeyboardPlay:
-    """Human play through a pygame window showing the world's ``render()`` image."""
+class KeyboardPlayer:
+    """A pygame window showing the world's ``render()`` image, and the keys held in it.
+
+    Subclasses name their keys (``key_names``: pygame key -> name) and turn the held keys
+    into a waypoint action (``command``).
+    """
 
     task = "keyboard_play"
+    caption = "PLATO play"
 
     def __init__(self, env):
         import pygame
@@ -33,14 +42,19 @@ class KeyboardPlay:
         self.pygame = pygame
         pygame.display.init()  # key events need the video system, even under SDL's dummy driver
         self.env = env
-        self.keys = {"left": False, "right": False, "up": False, "down": False, "grab": False}
-        self.velocity = np.zeros(2)
+        self.keys = dict.fromkeys(self.key_names().values(), False)
         self.quit = False
         self.end_episode = False
         self.window = None
 
+    def key_names(self) -> dict[int, str]:
+        raise NotImplementedError
+
+    def command(self, obs: dict) -> np.ndarray:
+        raise NotImplementedError
+
     def reset(self, obs: dict) -> None:
-        self.velocity = np.zeros(2)
+        self.velocity = None
         self.end_episode = False
 
     def act(self, obs: dict) -> np.ndarray | None:
@@ -49,14 +63,16 @@ class KeyboardPlay:
         self._show(self.env.render())
         if self.quit or self.end_episode:
             return None
-        direction = np.array([self.keys["right"] - self.keys["left"], self.keys["up"] - self.keys["down"]], float)
-        self.velocity = COMMAND_SMOOTHING * self.velocity + (1 - COMMAND_SMOOTHING) * TELEOP_SPEED * direction
-        target = obs["agent_pos"][0:2] + self.velocity / world.KP
-        return np.array([target[0], target[1], float(self.keys["grab"])], np.float32)
+        return self.command(obs)
+
+    def smoothed(self, target_velocity: np.ndarray) -> np.ndarray:
+        """The released teleop's 50/50 low-pass filter on the commanded velocity."""
+        previous = np.zeros_like(target_velocity) if self.velocity is None else self.velocity
+        self.velocity = COMMAND_SMOOTHING * previous + (1 - COMMAND_SMOOTHING) * target_velocity
+        return self.velocity
 
     def _handle_events(self) -> None:
-        pg = self.pygame
-        names = {pg.K_LEFT: "left", pg.K_RIGHT: "right", pg.K_UP: "up", pg.K_DOWN: "down", pg.K_g: "grab"}
+        pg, names = self.pygame, self.key_names()
         for event in pg.event.get():
             if event.type == pg.QUIT or (event.type == pg.KEYDOWN and event.key == pg.K_ESCAPE):
                 self.quit = True
@@ -69,7 +85,7 @@ class KeyboardPlay:
         pg = self.pygame
         if self.window is None:
             self.window = pg.display.set_mode(image.shape[1::-1])
-            pg.display.set_caption("PLATO play: arrows move, g tethers, r new episode, Esc quits")
+            pg.display.set_caption(self.caption)
         self.window.blit(pg.surfarray.make_surface(image.swapaxes(0, 1)), (0, 0))
         pg.display.flip()
 
@@ -79,8 +95,33 @@ class KeyboardPlay:
             self.window = None
 
 
+class KeyboardPlay(KeyboardPlayer):
+    """Block2D: arrows move the ego at 120 px/s, ``g`` holds the tether."""
+
+    caption = "PLATO play: arrows move, g tethers, r new episode, Esc quits"
+
+    def key_names(self) -> dict[int, str]:
+        pg = self.pygame
+        return {pg.K_LEFT: "left", pg.K_RIGHT: "right", pg.K_UP: "up", pg.K_DOWN: "down", pg.K_g: "grab"}
+
+    def command(self, obs: dict) -> np.ndarray:
+        k = self.keys
+        velocity = self.smoothed(TELEOP_SPEED * np.array([k["right"] - k["left"], k["up"] - k["down"]], float))
+        target = obs["agent_pos"][0:2] + velocity / world.KP
+        return np.array([target[0], target[1], float(k["grab"])], np.float32)
+
+
+def make_keyboard_player(world_name: str, env) -> KeyboardPlayer:
+    """The keyboard player of a world."""
+    if world_name == "block2d":
+        return KeyboardPlay(env)
+    from plato_lerobot.play.keyboard3d import KeyboardPlay3D
+
+    return KeyboardPlay3D(env)
+
+
 def main(argv: list[str] | None = None) -> None:
-    """``plato-teleop``: play in a world by hand (recording is ``plato-record --source keyboard``)."""
+    """``plato-teleop``: play in a world by hand at 10 Hz (recording is ``plato-record --source keyboard``)."""
     import time
 
     import gymnasium as gym
@@ -90,11 +131,13 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument("--world", default="block2d", choices=sorted(WORLDS))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--gui", action="store_true", help="3D worlds: also open pybullet's own GUI window")
     parser.add_argument("--max-steps", type=int, default=None, help="stop after this many steps (headless runs)")
     args = parser.parse_args(argv)
 
-    env = gym.make(WORLDS[args.world], render_mode="rgb_array", render_size=400).unwrapped
-    player = KeyboardPlay(env)
+    kwargs = {"gui": True} if args.gui and args.world != "block2d" else {}
+    env = gym.make(WORLDS[args.world], render_mode="rgb_array", render_size=400, **kwargs).unwrapped
+    player = make_keyboard_player(args.world, env)
     obs, _ = env.reset(seed=args.seed)
     player.reset(obs)
     steps = episodes = 0
@@ -102,6 +145,8 @@ def main(argv: list[str] | None = None) -> None:
         start = time.perf_counter()
         action = player.act(obs)
         if action is None:
+            if player.quit:
+                break
             obs, _ = env.reset()
             player.reset(obs)
             episodes += 1
@@ -111,6 +156,8 @@ def main(argv: list[str] | None = None) -> None:
         if truncated:
             obs, _ = env.reset()
             player.reset(obs)
-        time.sleep(max(0.0, world.DT - (time.perf_counter() - start)))  # real time, 10 Hz
+            episodes += 1
+        time.sleep(max(0.0, 1.0 / env.metadata["render_fps"] - (time.perf_counter() - start)))  # real time
     player.close()
+    env.close()
     print(f"Played {steps} steps in {episodes + 1} episode(s).")

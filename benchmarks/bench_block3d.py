@@ -1,0 +1,99 @@
+"""Block3D speed, single core: env steps/s in scripted play and task resets/s per task, and where the time goes.
+
+    python benchmarks/bench_block3d.py [--seconds 20] [--resets 3]
+
+Target (issue 6): at least 100 env steps/s (10x real time) per core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from plato_lerobot.envs import panda_tabletop as base
+from plato_lerobot.envs.block3d import Block3DFlatEnv, Block3DPlatformsEnv
+from plato_lerobot.play.demonstrator import ScriptedPlay
+
+
+class Timed:
+    """Wraps the env's physics and controller calls to split a step's time."""
+
+    def __init__(self, env):
+        self.sim = self.control = 0.0
+        step, control = env.bullet.stepSimulation, env._control
+
+        def timed_step():
+            t = time.perf_counter()
+            step()
+            self.sim += time.perf_counter() - t
+
+        def timed_control(*args):
+            t = time.perf_counter()
+            control(*args)
+            self.control += time.perf_counter() - t
+
+        env._control = timed_control
+        env.bullet.stepSimulation = timed_step
+
+
+def play_steps_per_second(cls, world: str, seconds: float, substeps: int) -> dict:
+    env = cls(render_mode=None, num_substeps=substeps)
+    play = ScriptedPlay(world, np.random.default_rng(0))
+    env.reset(seed=0)
+    timer = Timed(env)
+    steps, step_time, reset_time, start, episode = 0, 0.0, 0.0, time.perf_counter(), 0
+    while time.perf_counter() - start < seconds:
+        t = time.perf_counter()
+        obs, _ = env.reset(seed=episode)
+        reset_time += time.perf_counter() - t
+        play.reset(obs)
+        episode += 1
+        while (action := play.act(obs)) is not None:
+            t = time.perf_counter()
+            obs, _, _, truncated, _ = env.step(action)
+            step_time += time.perf_counter() - t
+            steps += 1
+            if truncated:
+                break
+    total = time.perf_counter() - start
+    return {"with_play": steps / total, "env_only": steps / step_time, "sim_ms": 1e3 * timer.sim / steps,
+            "control_ms": 1e3 * timer.control / steps, "step_ms": 1e3 * step_time / steps,
+            "reset_ms": 1e3 * reset_time / episode, "episodes": episode, "steps": steps}
+
+
+def task_resets_per_second(cls, task: str, resets: int, substeps: int) -> tuple[float, float]:
+    """(resets/s, env steps simulated per second during those resets)."""
+    env = cls(task=task, render_mode=None, num_substeps=substeps)
+    start, steps = time.perf_counter(), 0
+    for seed in range(resets):
+        env.reset(seed=seed)
+        steps += len(env.goal_demo) + base.START_SETTLE_STEPS
+    seconds = time.perf_counter() - start
+    env.close()
+    return resets / seconds, steps / seconds
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--resets", type=int, default=3)
+    parser.add_argument("--substeps", type=int, default=base.NUM_SUBSTEPS, help="pybullet substeps (spec 40)")
+    parser.add_argument("--worlds", default="block3d_flat,block3d_platforms")
+    args = parser.parse_args()
+    for cls, world in ((Block3DFlatEnv, "block3d_flat"), (Block3DPlatformsEnv, "block3d_platforms")):
+        if world not in args.worlds.split(","):
+            continue
+        r = play_steps_per_second(cls, world, args.seconds, args.substeps)
+        print(f"{world} play: {r['with_play']:.0f} steps/s with the demonstrator and resets, {r['env_only']:.0f} steps/s "
+              f"env.step alone ({r['steps']} steps, {r['episodes']} episodes)")
+        print(f"  per env step {r['step_ms']:.1f} ms = stepSimulation x5 {r['sim_ms']:.1f} ms + OSC x5 {r['control_ms']:.1f} ms "
+              f"+ obs/P-law {r['step_ms'] - r['sim_ms'] - r['control_ms']:.1f} ms; free-play reset {r['reset_ms']:.0f} ms")
+        for task in cls.TASKS:
+            resets, steps = task_resets_per_second(cls, task, args.resets, args.substeps)
+            print(f"  task reset {task:<14} {resets:5.2f} resets/s ({steps:.0f} simulated steps/s)")
+
+
+if __name__ == "__main__":
+    main()

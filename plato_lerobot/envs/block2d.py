@@ -13,6 +13,7 @@ import pymunk
 from gymnasium import spaces
 
 from plato_lerobot import features as F
+from plato_lerobot.envs import play_observation_space
 from plato_lerobot.play import block2d_primitives as primitives
 
 # --- World constants (reference spec §1) ------------------------------------------------
@@ -183,15 +184,7 @@ class Block2DEnv(gym.Env):
         self.render_mode = render_mode
         self.render_size = render_size
 
-        limit = np.float32(np.finfo(np.float32).max)
-        state_space = lambda n: spaces.Box(-limit, limit, shape=(n,), dtype=np.float32)  # noqa: E731
-        self.observation_space = spaces.Dict(
-            {
-                F.ENV_AGENT_POS: state_space(len(AGENT_POS_NAMES)),
-                F.ENV_ENVIRONMENT_STATE: state_space(len(ENVIRONMENT_STATE_NAMES)),
-                F.ENV_GOAL: state_space(len(ENVIRONMENT_STATE_NAMES)),
-            }
-        )
+        self.observation_space = play_observation_space(len(AGENT_POS_NAMES), len(ENVIRONMENT_STATE_NAMES))
         if control == "waypoint":
             self.action_space = spaces.Box(
                 np.array([0, 0, 0], np.float32), np.array([WORLD_SIZE, WORLD_SIZE, 1], np.float32), dtype=np.float32

@@ -38,6 +38,7 @@ from gymnasium import spaces
 from pybullet_utils import bullet_client
 
 from plato_lerobot import features as F
+from plato_lerobot.envs import play_observation_space
 
 # --- Simulation (reference spec §2.1) ----------------------------------------------------
 TIME_STEP = 0.02  # s per stepSimulation
@@ -270,15 +271,7 @@ class PandaTabletopEnv(gym.Env):
         self.gui = gui or render_mode == "human"
         self.num_substeps = num_substeps  # spec 40; fewer is faster but is not the released physics
 
-        limit = np.float32(np.finfo(np.float32).max)
-        state_space = lambda n: spaces.Box(-limit, limit, shape=(n,), dtype=np.float32)  # noqa: E731
-        self.observation_space = spaces.Dict(
-            {
-                F.ENV_AGENT_POS: state_space(len(AGENT_POS_NAMES)),
-                F.ENV_ENVIRONMENT_STATE: state_space(len(ENVIRONMENT_STATE_NAMES)),
-                F.ENV_GOAL: state_space(len(ENVIRONMENT_STATE_NAMES)),
-            }
-        )
+        self.observation_space = play_observation_space(len(AGENT_POS_NAMES), len(ENVIRONMENT_STATE_NAMES))
         low = np.array([-1.0, -1.0, 0.0, -2 * np.pi, -2 * np.pi, -2 * np.pi, 0.0], np.float32)
         high = np.array([2.0, 2.0, 1.5, 2 * np.pi, 2 * np.pi, 2 * np.pi, GRIPPER_CLOSED], np.float32)
         self.action_space = spaces.Box(low, high, dtype=np.float32)

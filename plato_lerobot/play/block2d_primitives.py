@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from plato_lerobot.envs import block2d as world
+from plato_lerobot.play.primitive import Primitive, Waypoints
 
 # Kinds of primitive (the ``kind`` of a Choice).
 PUSH, PULL, TIP, SIDE_ROTATE = "push", "pull", "tip", "side_rotate"
@@ -171,33 +172,6 @@ def feasible_choices(scene: Scene) -> list[Choice]:
 
 # --- Running a primitive -------------------------------------------------------------------
 
-Waypoints = Generator[np.ndarray, Scene, None]
-
-
-class Primitive:
-    """A scripted primitive: step it with the current scene until it returns None."""
-
-    def __init__(self, choice: Choice, waypoints: Waypoints, timeout: int = TIMEOUT_STEPS):
-        self.choice = choice
-        self.name = choice.name
-        self._waypoints = waypoints
-        self._started = False
-        self.steps = 0
-        self.timeout = timeout
-
-    def act(self, scene: Scene) -> np.ndarray | None:
-        """The next waypoint action, or None once the primitive is finished (or timed out)."""
-        if self.steps >= self.timeout:
-            return None
-        try:
-            action = self._waypoints.send(scene) if self._started else next(self._waypoints)
-        except StopIteration:
-            return None
-        self._started = True
-        self.steps += 1
-        return action
-
-
 def carrot(scene: Scene, velocity: np.ndarray, grab: float) -> np.ndarray:
     """Waypoint whose P-law velocity is exactly ``velocity`` (see module docstring)."""
     target = scene.ego_pos + np.asarray(velocity, dtype=float) / world.KP
@@ -273,7 +247,7 @@ def make_primitive(scene: Scene, choice: Choice, rng: np.random.Generator, singl
     else:
         up_steps = int((max(scene.bbox_size) + rng.uniform(40, 60)) / (75 * speed_scale) / world.DT)
         steps = side_rotate(scene, offset, speed_scale, up_steps, retreat_dir, retreat_steps)
-    return Primitive(choice, steps)
+    return Primitive(choice, steps, TIMEOUT_STEPS)
 
 
 def side_rotate_reach(scene: Scene, rng: np.random.Generator) -> float:

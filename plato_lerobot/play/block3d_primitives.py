@@ -24,6 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from plato_lerobot.envs import panda_tabletop as world
+from plato_lerobot.play.primitive import Primitive, Waypoints
 
 PUSH, TOP_ROTATE, LIFT = "push", "top_rotate", "lift"
 # Motion directions (spec §4.3 motion names): forward = +y (toward the robot base), right = +x.
@@ -203,33 +204,6 @@ def feasible_choices(scene: Scene) -> list[Choice]:
 
 # --- Running a primitive ---------------------------------------------------------------------
 
-Waypoints = Generator[np.ndarray, Scene, None]
-
-
-class Primitive:
-    """A scripted primitive: step it with the current scene until it returns None."""
-
-    def __init__(self, choice: Choice, waypoints: Waypoints, timeout: int = TIMEOUT_STEPS):
-        self.choice = choice
-        self.name = choice.name
-        self._waypoints = waypoints
-        self._started = False
-        self.steps = 0
-        self.timeout = timeout
-
-    def act(self, scene: Scene) -> np.ndarray | None:
-        """The next waypoint action, or None once the primitive is finished (or timed out)."""
-        if self.steps >= self.timeout:
-            return None
-        try:
-            action = self._waypoints.send(scene) if self._started else next(self._waypoints)
-        except StopIteration:
-            return None
-        self._started = True
-        self.steps += 1
-        return action
-
-
 def waypoint(position, yaw: float, gripper: float) -> np.ndarray:
     """A downward-gripper waypoint (roll pi, pitch 0 on the world's Euler chart)."""
     return np.array([*position, np.pi, 0.0, yaw, gripper], np.float32)
@@ -352,7 +326,7 @@ def make_primitive(scene: Scene, choice: Choice, rng: np.random.Generator, singl
         steps = top_rotate(scene, choice, rng, retreat_distance)
     else:
         steps = lift(scene, choice, rng, retreat_distance)
-    return Primitive(choice, steps)
+    return Primitive(choice, steps, TIMEOUT_STEPS)
 
 
 class PlatformScene(Scene):

@@ -140,7 +140,7 @@ class StartState:
 
 @contextlib.contextmanager
 def _quiet_stdout():
-    """Silence C-level prints to stdout (pybullet's "switched solver" banner)."""
+    """Silence C-level prints to stdout (pybullet's connection and "switched solver" banners)."""
     sys.stdout.flush()
     saved = os.dup(1)
     try:
@@ -290,7 +290,8 @@ class PandaTabletopEnv(gym.Env):
     # --- Physics setup -------------------------------------------------------------------
     def _connect(self) -> bullet_client.BulletClient:
         if self.bullet is None:
-            self.bullet = bullet_client.BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
+            with _quiet_stdout():  # pybullet prints "argv[0]=" on every connection
+                self.bullet = bullet_client.BulletClient(connection_mode=pybullet.GUI if self.gui else pybullet.DIRECT)
             self.bullet.setAdditionalSearchPath(pybullet_data.getDataPath())
             if self.gui:
                 self.bullet.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)

@@ -20,6 +20,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetad
 
 from plato_lerobot import features as F
 from plato_lerobot.datasets import record
+from plato_lerobot.datasets.writer import ImagelessEpisodeWriter, episode_writer
 
 
 def load(root: Path, repo_id: str = "local/play") -> LeRobotDataset:
@@ -113,6 +114,93 @@ def test_interrupted_recording_keeps_finished_episodes_and_resumes(tmp_path):
     record.main(["--world", "block2d", "--episodes", str(kept + 2), "--root", str(fresh), "--repo-id", "local/play"])
     for x, y in zip(episode_arrays(resumed, F.OBS_ENV_STATE), episode_arrays(load(fresh), F.OBS_ENV_STATE), strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+def record_with(saver_of, root: Path, episodes: int) -> None:
+    """Record scripted Block2D episodes, saving each with ``saver_of(dataset)``."""
+    env = record.make_world("block2d")
+    dataset = record.open_dataset("local/play", root, "block2d", env, video=False, resume=False)
+    saver = saver_of(dataset)
+    for episode in range(episodes):
+        player = record.make_player("scripted", "block2d", env, np.random.default_rng([0, episode]))
+        record.record_episode(env, player, dataset, episode, video=False, max_steps=2000)
+        saver.save_episode()
+    saver.finalize()
+
+
+def test_fast_writer_writes_what_lerobots_save_episode_writes(tmp_path):
+    import pyarrow.parquet as pq
+
+    ours, theirs = tmp_path / "ours", tmp_path / "lerobot"
+    record_with(ImagelessEpisodeWriter, ours, 4)
+    record_with(lambda dataset: dataset, theirs, 4)  # LeRobot's own save_episode
+
+    def tables(root):
+        data = pq.read_table(root / "data/chunk-000/file-000.parquet")
+        episodes = pq.read_table(root / "meta/episodes/chunk-000/file-000.parquet")
+        tasks = LeRobotDatasetMetadata("local/play", root=root).tasks
+        names = tasks.index[np.argsort(tasks["task_index"].to_numpy())]
+        return data, episodes, names[data["task_index"].to_numpy()].tolist()
+
+    (data_a, eps_a, tasks_a), (data_b, eps_b, tasks_b) = tables(ours), tables(theirs)
+    assert data_a.schema.equals(data_b.schema) and eps_a.schema.equals(eps_b.schema)
+    hf_info = lambda table: json.loads(table.schema.metadata[b"huggingface"])["info"]  # noqa: E731  (LeRobot's also holds a random map fingerprint)
+    assert hf_info(data_a) == hf_info(data_b)
+    assert data_a.num_rows == data_b.num_rows > 400
+    assert tasks_a == tasks_b  # task indices are numbered by first appearance (LeRobot: set order)
+    differing = lambda a, b: [c for c in a.column_names if "task" not in c and not a[c].equals(b[c])]  # noqa: E731
+    assert differing(data_a, data_b) == [] and differing(eps_a, eps_b) == []
+    info = lambda root: json.loads((root / "meta/info.json").read_text())  # noqa: E731
+    stats = lambda root: {k: v for k, v in json.loads((root / "meta/stats.json").read_text()).items() if k != "task_index"}  # noqa: E731
+    assert info(ours) == info(theirs) and stats(ours) == stats(theirs)
+
+
+def test_fast_writer_starts_new_data_files_as_lerobot_does(tmp_path):
+    """Size-capped data files, and a fresh file when a recording resumes; LeRobot reads all of it."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    env = record.make_world("block2d")
+    rng = np.random.default_rng(0)
+    create = dict(fps=F.FPS, features=record.dataset_features(env, video=False), robot_type="block2d",
+                  use_videos=False, data_files_size_in_mb=1)
+    root, written = tmp_path / "play", []
+
+    def add_episodes(dataset, count, length=2500):
+        writer = episode_writer(dataset)
+        for _ in range(count):
+            episode = rng.normal(size=(length, 16)).astype(np.float32)  # incompressible: ~1 MB per 5 episodes
+            for row in episode:
+                dataset.add_frame({F.OBS_STATE: row[:5], F.OBS_ENV_STATE: row[5:13], F.ACTION: row[13:],
+                                   F.CONTACT: np.array([row[0] > 0]), F.TASK: "push_left"})
+            writer.save_episode()
+            written.append(episode)
+        writer.finalize()
+
+    add_episodes(LeRobotDataset.create("local/play", root=root, **create), 8)
+    add_episodes(LeRobotDataset.resume("local/play", root=root), 2)
+    files = sorted(p.relative_to(root).as_posix() for p in (root / "data").rglob("*.parquet"))
+    assert len(files) >= 3, files  # at least one size rollover, then a new file for the resumed part
+    meta = LeRobotDatasetMetadata("local/play", root=root)
+    last = meta.episodes[-1]
+    assert (last["data/chunk_index"], last["data/file_index"]) != (meta.episodes[7]["data/chunk_index"],
+                                                                   meta.episodes[7]["data/file_index"])
+    dataset = load(root)
+    assert len(dataset) == meta.total_frames == 10 * 2500
+    for e, episode in enumerate(written):
+        start = meta.episodes[e]["dataset_from_index"]
+        np.testing.assert_array_equal(dataset[start + 7][F.ACTION].numpy(), episode[7, 13:])
+        assert dataset[start + 7]["episode_index"] == e and dataset[start + 7]["frame_index"] == 7
+
+
+def test_fast_writer_refuses_camera_datasets(tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    features = {"observation.image": {"dtype": "video", "shape": (8, 8, 3), "names": ["height", "width", "channels"]}}
+    dataset = LeRobotDataset.create("local/cam", fps=10, features=features, root=tmp_path / "cam", use_videos=True)
+    assert episode_writer(dataset) is dataset  # LeRobot's own save_episode encodes the video
+    with pytest.raises(ValueError, match="save_episode"):
+        ImagelessEpisodeWriter(dataset)
+    dataset.finalize()
 
 
 def test_keyboard_recording_headless(tmp_path):

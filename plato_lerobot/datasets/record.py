@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 from plato_lerobot import features as F
 from plato_lerobot.datasets.cards import write_card
+from plato_lerobot.datasets.writer import episode_writer
 from plato_lerobot.envs import WORLDS
 
 VIDEO_KEY = "observation.image"
@@ -151,6 +152,7 @@ def record_shard(
     """Record ``episode_ids`` (episode i plays with seed ``seed + i``) into the dataset at ``root``."""
     env = make_world(world, video)
     dataset = open_dataset(repo_id, root, world, env, video, resume)
+    writer = episode_writer(dataset)  # skips LeRobot's row-wise image embed when there are no cameras
     already = dataset.meta.total_episodes
     todo = episode_ids[already:] if resume else episode_ids  # resuming: episodes 0..already-1 are done
     stats, start = RecordingStats(), time.perf_counter()
@@ -166,7 +168,7 @@ def record_shard(
                 if source == "keyboard" and player.quit:
                     break
                 continue
-            dataset.save_episode()
+            writer.save_episode()
             stats.add(RecordingStats(1, frames, runs, primitives))
             bar.update(frames if frame_budget else 1)
             bar.set_postfix(frames=stats.frames, interactions=stats.interactions)
@@ -175,7 +177,7 @@ def record_shard(
     finally:
         if dataset.has_pending_frames():
             dataset.clear_episode_buffer()  # an unfinished episode is dropped, the finished ones stay
-        dataset.finalize()
+        writer.finalize()
         bar.close()
         env.close()
     stats.seconds = time.perf_counter() - start

@@ -116,6 +116,36 @@ def test_interrupted_recording_keeps_finished_episodes_and_resumes(tmp_path):
         np.testing.assert_array_equal(x, y)
 
 
+@pytest.mark.parametrize("signalled", ["process group", pytest.param("parent only", marks=pytest.mark.slow)])
+def test_ctrl_c_during_parallel_recording_merges_finished_episodes_and_resume_fills_the_gaps(tmp_path, signalled):
+    root = tmp_path / "play"
+    command = [sys.executable, "-m", "plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "100000",
+               "--workers", "2", "--root", str(root), "--repo-id", "local/play"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               start_new_session=True)
+    shard_data = [tmp_path / "play.shards" / f"shard-{w}" / "data" / "chunk-000" / "file-000.parquet" for w in range(2)]
+    deadline = time.time() + 180
+    while not all(f.exists() for f in shard_data) and time.time() < deadline and process.poll() is None:
+        time.sleep(0.2)
+    time.sleep(1.0)
+    if signalled == "process group":
+        os.killpg(process.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
+    else:
+        process.send_signal(signal.SIGINT)  # the parent forwards it to its workers
+    output, _ = process.communicate(timeout=180)
+    assert process.returncode == 130, output[-3000:]
+    assert "--resume" in output
+
+    ids = record.recorded_episode_ids(root)
+    assert load(root).meta.total_episodes == len(ids) == len(set(ids)) >= 2
+    assert not (tmp_path / "play.shards").exists()
+    total = max(ids) + 2  # the workers took every other id, so the interrupted set has gaps below its max
+    record.main(["--world", "block2d", "--episodes", str(total), "--workers", "2", "--root", str(root),
+                 "--repo-id", "local/play", "--resume"])
+    assert sorted(record.recorded_episode_ids(root)) == list(range(total))
+    assert load(root).meta.total_episodes == total
+
+
 def record_with(saver_of, root: Path, episodes: int) -> None:
     """Record scripted Block2D episodes, saving each with ``saver_of(dataset)``."""
     env = record.make_world("block2d")

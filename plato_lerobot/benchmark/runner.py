@@ -29,6 +29,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from plato_lerobot.benchmark.presets import WORLDS, Preset
+from plato_lerobot.datasets.record import SHARDS_DIR
 
 BIN = Path(sys.executable).parent
 REPO_CONFIGS = Path(__file__).resolve().parents[2] / "configs"
@@ -163,8 +164,8 @@ class Benchmark:
         raw_repo, seg_repo = f"local/{self.world}_{name}", f"local/{self.world}_{name}_segmented"
         raw_done, seg_done = raw.with_name(f"{name}.done.json"), segmented.with_name(f"{name}_segmented.done.json")
         if not raw_done.exists():
-            if raw.exists():
-                shutil.rmtree(raw)
+            for leftover in (raw, raw.with_name(raw.name + SHARDS_DIR)):  # an interrupted recording's
+                shutil.rmtree(leftover, ignore_errors=True)
             self.say(f"  record {hours:g} h of scripted {self.world} play (seed {seed}) -> {raw}")
             args = [command_path("plato-record"), "--world", self.world, "--hours", str(hours), "--root", str(raw),
                     "--repo-id", raw_repo, "--seed", str(seed)]

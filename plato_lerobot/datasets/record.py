@@ -8,20 +8,28 @@ LeRobot's ``task``; ``--video`` adds the rendered frames as ``observation.image`
 
 Nothing recorded is lost: episodes are saved one by one and the dataset is finalised in a
 ``finally`` block, so Ctrl-C or a crash leaves a loadable dataset with every finished episode
-(only the episode in progress is dropped), and ``--resume`` continues it. Episode ``i`` is
-always played with seed ``seed + i``, so a resumed or parallel (``--workers``) recording holds
-the same episodes as an uninterrupted one. Workers record shards that LeRobot's own
-``aggregate_datasets`` merges.
+(only the episodes in progress are dropped), and ``--resume`` continues it. Episode ``i`` is
+always played with seed ``seed + i`` and ``meta/plato_episode_ids.json`` lists the ids a dataset
+holds, so a resumed or parallel (``--workers``) recording holds the same episodes as an
+uninterrupted one. Workers record shards that LeRobot's own ``aggregate_datasets`` merges, also
+after Ctrl-C.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import logging
 import multiprocessing as mp
+import os
+import queue as queue_lib
 import shutil
+import signal
+import threading
 import time
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,11 +39,11 @@ from tqdm import tqdm
 
 from plato_lerobot import features as F
 from plato_lerobot.datasets.cards import write_card
-from plato_lerobot.datasets.writer import episode_writer
 from plato_lerobot.envs import WORLDS
 
 VIDEO_KEY = "observation.image"
 SHARDS_DIR = ".shards"
+EPISODE_IDS_FILE = Path("meta") / "plato_episode_ids.json"  # episode i of the recording played seed + i
 
 
 @dataclass
@@ -47,12 +55,38 @@ class RecordingStats:
     interactions: int = 0  # raw contact runs (rising edges of ``contact``)
     primitives: Counter = field(default_factory=Counter)
     seconds: float = 0.0
+    interrupted: bool = False  # stopped by Ctrl-C; everything saved before it is kept
 
     def add(self, other: RecordingStats) -> None:
         self.episodes += other.episodes
         self.frames += other.frames
         self.interactions += other.interactions
         self.primitives.update(other.primitives)
+        self.interrupted |= other.interrupted
+
+
+def recorded_episode_ids(root: Path) -> list[int]:
+    """The episode ids the dataset at ``root`` holds, in its order ([] if there is none).
+
+    Datasets recorded without the ids file (or by hand) count as episodes ``0..n-1``.
+    """
+    if (root / EPISODE_IDS_FILE).exists():
+        return json.loads((root / EPISODE_IDS_FILE).read_text())
+    if (root / "meta" / "info.json").exists():
+        return list(range(json.loads((root / "meta" / "info.json").read_text())["total_episodes"]))
+    return []
+
+
+def write_episode_ids(root: Path, ids: list[int]) -> None:
+    (root / EPISODE_IDS_FILE).write_text(json.dumps(ids))
+
+
+def episodes_to_record(root: Path, resume: bool, episodes: int | None) -> Sequence[int]:
+    """Ids still to play: those of ``0..episodes-1`` not in the dataset yet; for ``--hours``, all after them."""
+    done = set(recorded_episode_ids(root)) if resume else set()
+    if episodes is None:
+        return range(max(done, default=-1) + 1, 10**9)
+    return [i for i in range(episodes) if i not in done]
 
 
 def make_world(world: str, video: bool = False, render_size: int = 96) -> gym.Env:
@@ -136,12 +170,25 @@ def record_episode(env, player, dataset, seed: int, video: bool, max_steps: int)
     return frames, runs, primitives
 
 
+@contextlib.contextmanager
+def ctrl_c_deferred():
+    """Ignore SIGINT inside the block (main thread only: Python delivers signals there)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def record_shard(
     world: str,
     source: str,
     repo_id: str,
     root: Path,
-    episode_ids: range,
+    episode_ids: Sequence[int],
     seed: int,
     frame_budget: int | None,
     video: bool,
@@ -149,17 +196,22 @@ def record_shard(
     max_episode_steps: int,
     progress: bool = True,
 ) -> RecordingStats:
-    """Record ``episode_ids`` (episode i plays with seed ``seed + i``) into the dataset at ``root``."""
+    """Record ``episode_ids`` (episode i plays with seed ``seed + i``) into the dataset at ``root``.
+
+    Ctrl-C stops it cleanly: the episode in progress is dropped, the rest is saved and the returned
+    stats say ``interrupted``.
+    """
+    from plato_lerobot.datasets.writer import episode_writer
+
     env = make_world(world, video)
     dataset = open_dataset(repo_id, root, world, env, video, resume)
     writer = episode_writer(dataset)  # skips LeRobot's row-wise image embed when there are no cameras
-    already = dataset.meta.total_episodes
-    todo = episode_ids[already:] if resume else episode_ids  # resuming: episodes 0..already-1 are done
+    saved_ids = recorded_episode_ids(root)
     stats, start = RecordingStats(), time.perf_counter()
-    bar = tqdm(total=frame_budget or len(todo), unit="frame" if frame_budget else "episode", disable=not progress,
-               desc=f"recording {world} ({source})")
+    bar = tqdm(total=frame_budget or len(episode_ids), unit="frame" if frame_budget else "episode",
+               disable=not progress, desc=f"recording {world} ({source})")
     try:
-        for episode in todo:
+        for episode in episode_ids:
             if frame_budget is not None and stats.frames >= frame_budget:
                 break
             player = make_player(source, world, env, np.random.default_rng([seed, episode]))
@@ -169,17 +221,22 @@ def record_shard(
                     break
                 continue
             writer.save_episode()
+            saved_ids.append(episode)
             stats.add(RecordingStats(1, frames, runs, primitives))
             bar.update(frames if frame_budget else 1)
             bar.set_postfix(frames=stats.frames, interactions=stats.interactions)
             if source == "keyboard" and player.quit:
                 break
+    except KeyboardInterrupt:
+        stats.interrupted = True
     finally:
-        if dataset.has_pending_frames():
-            dataset.clear_episode_buffer()  # an unfinished episode is dropped, the finished ones stay
-        writer.finalize()
-        bar.close()
-        env.close()
+        with ctrl_c_deferred():  # a second Ctrl-C must not cut the parquet footers
+            if dataset.has_pending_frames():
+                dataset.clear_episode_buffer()  # an unfinished episode is dropped, the finished ones stay
+            writer.finalize()
+            write_episode_ids(root, saved_ids)
+            bar.close()
+            env.close()
     stats.seconds = time.perf_counter() - start
     return stats
 
@@ -195,26 +252,55 @@ def _record_worker(kwargs: dict, queue) -> None:
         queue.put(("error", kwargs["root"], repr(error)))
 
 
-def record_parallel(workers: int, root: Path, repo_id: str, episode_ids: range, frame_budget, **kwargs) -> RecordingStats:
-    """Record shards in ``workers`` processes, then merge them (and any existing data) with LeRobot."""
-    from lerobot.datasets.aggregate import aggregate_datasets
+def record_parallel(workers: int, root: Path, repo_id: str, episode_ids: Sequence[int], frame_budget, **kwargs) -> RecordingStats:
+    """Record shards in ``workers`` processes, then merge them (and any existing data) with LeRobot.
 
+    Ctrl-C reaches the workers (the terminal signals the whole process group; a signal to this
+    process alone is forwarded), each keeps its finished episodes, and the merge still runs.
+    """
     shard_root = root.parent / f"{root.name}{SHARDS_DIR}"
-    shard_root.mkdir(parents=True, exist_ok=True)
-    queue, processes, stats = mp.get_context("spawn").Queue(), [], RecordingStats()
+    if shard_root.exists():
+        raise FileExistsError(
+            f"{shard_root} holds shards of an earlier recording that were not merged (see its message). "
+            "Merge what you want to keep with `lerobot-edit-dataset --operation.type merge`, then remove the folder."
+        )
+    context = mp.get_context("spawn")
+    queue, processes, stats = context.Queue(), [], RecordingStats()
     for w in range(workers):
         shard_kwargs = dict(
             kwargs, repo_id=f"{repo_id}_shard{w}", root=shard_root / f"shard-{w}", episode_ids=episode_ids[w::workers],
             frame_budget=None if frame_budget is None else -(-frame_budget // workers), resume=False,
         )
-        shutil.rmtree(shard_kwargs["root"], ignore_errors=True)
-        process = mp.get_context("spawn").Process(target=_record_worker, args=(shard_kwargs, queue))
+        process = context.Process(target=_record_worker, args=(shard_kwargs, queue))
         process.start()
         processes.append(process)
-    errors = []
-    with tqdm(total=workers, desc=f"recording in {workers} processes", unit="shard") as bar:
-        for _ in processes:
-            status, shard, result = queue.get()
+    errors = collect_shard_results(processes, queue, stats)
+    merge_shards(root, repo_id, [shard_root / f"shard-{w}" for w in range(workers)], errors)
+    if errors:
+        print("Some workers failed; the episodes they finished were kept:\n  " + "\n  ".join(errors))
+    return stats
+
+
+def collect_shard_results(processes, queue, stats: RecordingStats) -> list[str]:
+    """Wait for every worker (forwarding Ctrl-C to them); add up their stats, return their errors."""
+    errors, pending = [], len(processes)
+    with tqdm(total=pending, desc=f"recording in {pending} processes", unit="shard") as bar:
+        while pending:
+            try:
+                status, shard, result = queue.get(timeout=1.0)
+            except queue_lib.Empty:
+                if not any(process.is_alive() for process in processes):
+                    errors.append(f"{pending} worker(s) exited without reporting (killed?)")
+                    break
+                continue
+            except KeyboardInterrupt:
+                stats.interrupted = True
+                time.sleep(1.0)  # a terminal's Ctrl-C reaches the workers by itself; forward it to the others
+                for process in processes:
+                    if process.is_alive():
+                        os.kill(process.pid, signal.SIGINT)
+                continue
+            pending -= 1
             if status == "ok":
                 stats.add(result)
             else:
@@ -222,25 +308,44 @@ def record_parallel(workers: int, root: Path, repo_id: str, episode_ids: range, 
             bar.update()
     for process in processes:
         process.join()
+    return errors
 
-    shards = [p for p in sorted(shard_root.iterdir()) if (p / "meta" / "info.json").exists() and _episodes_in(p) > 0]
-    sources = ([root] if (root / "meta" / "info.json").exists() else []) + shards
-    if sources:
-        merged = shard_root / "merged"
-        shutil.rmtree(merged, ignore_errors=True)
+
+def parquet_files_readable(root: Path) -> bool:
+    """Whether every parquet file of a dataset has its footer (a killed worker leaves one without)."""
+    import pyarrow.parquet as pq
+
+    try:
+        for path in [*(root / "data").rglob("*.parquet"), *(root / "meta" / "episodes").rglob("*.parquet")]:
+            pq.read_metadata(path)
+    except (OSError, ValueError):
+        return False
+    return True
+
+
+def merge_shards(root: Path, repo_id: str, shards: list[Path], errors: list[str]) -> None:
+    """Merge ``root`` (if it exists) and the shards into ``root`` with LeRobot's ``aggregate_datasets``.
+
+    Merged and empty shards are removed; an unreadable one is left on disk and reported in ``errors``.
+    """
+    from lerobot.datasets.aggregate import aggregate_datasets
+
+    recorded = [shard for shard in shards if recorded_episode_ids(shard)]
+    readable = [shard for shard in recorded if parquet_files_readable(shard)]
+    errors += [f"{shard} has no finalised data files (its process was killed); left on disk"
+               for shard in recorded if shard not in readable]
+    if readable:
+        sources = ([root] if (root / "meta" / "info.json").exists() else []) + readable
+        merged = shards[0].parent / "merged"
         aggregate_datasets(repo_ids=[repo_id] * len(sources), aggr_repo_id=repo_id, roots=sources, aggr_root=merged)
+        write_episode_ids(merged, [i for source in sources for i in recorded_episode_ids(source)])
         shutil.rmtree(root, ignore_errors=True)
         shutil.move(str(merged), str(root))
-    shutil.rmtree(shard_root, ignore_errors=True)
-    if errors:
-        print("Some workers failed; their finished episodes were kept:\n  " + "\n  ".join(errors))
-    return stats
-
-
-def _episodes_in(root: Path) -> int:
-    import json
-
-    return json.loads((root / "meta" / "info.json").read_text())["total_episodes"]
+    for shard in shards:
+        if shard in readable or shard not in recorded:
+            shutil.rmtree(shard, ignore_errors=True)
+    with contextlib.suppress(OSError):
+        shards[0].parent.rmdir()  # stays only when an unreadable shard was kept
 
 
 def primitive_counts(dataset) -> Counter:
@@ -320,8 +425,9 @@ def main(argv: list[str] | None = None) -> None:
 
         require_hub_token()  # before recording, not after an hour of it
     frame_budget = None if args.hours is None else int(args.hours * 3600 * F.FPS)
-    # A frame budget has no episode count: give every worker an unbounded supply of episode ids.
-    episode_ids = range(args.episodes if args.episodes is not None else 10**9)
+    if (args.root / "meta" / "info.json").exists() and not args.resume:
+        raise FileExistsError(f"{args.root} already holds a dataset. Pass --resume to append to it, or choose another --root.")
+    episode_ids = episodes_to_record(args.root, args.resume, args.episodes if frame_budget is None else None)
     common = dict(world=args.world, source=args.source, seed=args.seed, video=args.video,
                   max_episode_steps=args.max_episode_steps)
     start = time.perf_counter()
@@ -329,17 +435,18 @@ def main(argv: list[str] | None = None) -> None:
         stats = record_shard(repo_id=args.repo_id, root=args.root, episode_ids=episode_ids,
                              frame_budget=frame_budget, resume=args.resume, **common)
     else:
-        if args.resume and frame_budget is None and (args.root / "meta" / "info.json").exists():
-            episode_ids = episode_ids[_episodes_in(args.root):]
-        elif (args.root / "meta" / "info.json").exists() and not args.resume:
-            raise FileExistsError(f"{args.root} already holds a dataset. Pass --resume to append to it, or choose another --root.")
         stats = record_parallel(args.workers, args.root, args.repo_id, episode_ids, frame_budget, **common)
+    if not (args.root / "meta" / "info.json").exists():
+        raise SystemExit("Nothing was recorded.")
 
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     dataset = LeRobotDataset(args.repo_id, root=args.root)
     write_card(dataset, args.world, card_body(args.world, args.source, args.seed, dataset))
     print_summary(stats, dataset, time.perf_counter() - start)
+    if stats.interrupted:
+        print("Interrupted: every finished episode is saved; rerun the same command with --resume to record the rest.")
+        raise SystemExit(130)
     if args.push_to_hub:
         from plato_lerobot.datasets.hub import push_dataset
 

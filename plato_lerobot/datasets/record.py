@@ -140,15 +140,21 @@ def open_dataset(repo_id: str, root: Path, world: str, env: gym.Env, video: bool
     )
 
 
-def record_episode(env, player, dataset, seed: int, video: bool, max_steps: int) -> tuple[int, int, Counter]:
-    """Play one episode into the dataset's buffer; returns (frames, contact runs, primitives).
+def never() -> bool:
+    return False
+
+
+def record_episode(env, player, dataset, seed: int, video: bool, max_steps: int,
+                   stop_requested=never) -> tuple[int, int, Counter]:
+    """Play one episode into the dataset's buffer (until done or ``stop_requested()``); returns
+    (frames, contact runs, primitives).
 
     As in the released data, a frame's ``contact`` is the contact state of its observation.
     """
     obs, info = env.reset(seed=seed)
     player.reset(obs)
     frames, runs, primitives, previous_contact, previous_task = 0, 0, Counter(), False, None
-    while frames < max_steps and (action := player.act(obs)) is not None:
+    while frames < max_steps and not stop_requested() and (action := player.act(obs)) is not None:
         task, contact = player.task, bool(info[F.INFO_CONTACT])
         frame = {
             F.OBS_STATE: obs[F.ENV_AGENT_POS],
@@ -171,14 +177,21 @@ def record_episode(env, player, dataset, seed: int, video: bool, max_steps: int)
 
 
 @contextlib.contextmanager
-def ctrl_c_deferred():
-    """Ignore SIGINT inside the block (main thread only: Python delivers signals there)."""
+def ctrl_c_as_flag():
+    """Inside the block, Ctrl-C (SIGINT) sets a flag that the recording loop polls.
+
+    Why not KeyboardInterrupt: raised inside a physics callback (pymunk calls its post-solve
+    handler from C) it is printed and swallowed, and the recording went on; and a second Ctrl-C
+    while the dataset is being finalised must not cut its parquet footers. Python delivers signals
+    to the main thread only; elsewhere the flag never rises.
+    """
+    pressed = threading.Event()
     if threading.current_thread() is not threading.main_thread():
-        yield
+        yield pressed.is_set
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous = signal.signal(signal.SIGINT, lambda *_: pressed.set())
     try:
-        yield
+        yield pressed.is_set
     finally:
         signal.signal(signal.SIGINT, previous)
 
@@ -210,33 +223,35 @@ def record_shard(
     stats, start = RecordingStats(), time.perf_counter()
     bar = tqdm(total=frame_budget or len(episode_ids), unit="frame" if frame_budget else "episode",
                disable=not progress, desc=f"recording {world} ({source})")
-    try:
-        for episode in episode_ids:
-            if frame_budget is not None and stats.frames >= frame_budget:
-                break
-            player = make_player(source, world, env, np.random.default_rng([seed, episode]))
-            frames, runs, primitives = record_episode(env, player, dataset, seed + episode, video, max_episode_steps)
-            if frames == 0:
+    with ctrl_c_as_flag() as stop_requested:
+        try:
+            for episode in episode_ids:
+                if stop_requested() or (frame_budget is not None and stats.frames >= frame_budget):
+                    break
+                player = make_player(source, world, env, np.random.default_rng([seed, episode]))
+                frames, runs, primitives = record_episode(env, player, dataset, seed + episode, video,
+                                                          max_episode_steps, stop_requested)
+                if stop_requested():
+                    break  # the episode in progress is dropped below
+                if frames == 0:
+                    if source == "keyboard" and player.quit:
+                        break
+                    continue
+                writer.save_episode()
+                saved_ids.append(episode)
+                stats.add(RecordingStats(1, frames, runs, primitives))
+                bar.update(frames if frame_budget else 1)
+                bar.set_postfix(frames=stats.frames, interactions=stats.interactions)
                 if source == "keyboard" and player.quit:
                     break
-                continue
-            writer.save_episode()
-            saved_ids.append(episode)
-            stats.add(RecordingStats(1, frames, runs, primitives))
-            bar.update(frames if frame_budget else 1)
-            bar.set_postfix(frames=stats.frames, interactions=stats.interactions)
-            if source == "keyboard" and player.quit:
-                break
-    except KeyboardInterrupt:
-        stats.interrupted = True
-    finally:
-        with ctrl_c_deferred():  # a second Ctrl-C must not cut the parquet footers
+        finally:
             if dataset.has_pending_frames():
                 dataset.clear_episode_buffer()  # an unfinished episode is dropped, the finished ones stay
             writer.finalize()
             write_episode_ids(root, saved_ids)
             bar.close()
             env.close()
+        stats.interrupted = stop_requested()
     stats.seconds = time.perf_counter() - start
     return stats
 
@@ -275,7 +290,8 @@ def record_parallel(workers: int, root: Path, repo_id: str, episode_ids: Sequenc
         process.start()
         processes.append(process)
     errors = collect_shard_results(processes, queue, stats)
-    merge_shards(root, repo_id, [shard_root / f"shard-{w}" for w in range(workers)], errors)
+    with ctrl_c_as_flag():  # the merge replaces root: it must not stop halfway
+        merge_shards(root, repo_id, [shard_root / f"shard-{w}" for w in range(workers)], errors)
     if errors:
         print("Some workers failed; the episodes they finished were kept:\n  " + "\n  ".join(errors))
     return stats

@@ -257,6 +257,10 @@ def test_render_rgb_array():
     assert image.shape == (64, 64, 3) and image.dtype == np.uint8
     assert len(np.unique(image.reshape(-1, 3), axis=0)) > 10
     env.close()
+    headless = Block3DFlatEnv(render_mode=None)  # no visual meshes loaded: nothing to draw
+    headless.reset(seed=0)
+    assert headless.render() is None
+    headless.close()
 
 
 def test_lerobot_env_factory_and_one_rollout_step():

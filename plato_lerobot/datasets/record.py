@@ -42,6 +42,8 @@ from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.envs import WORLDS
 
 VIDEO_KEY = "observation.image"
+VIDEO_SIZE = 96  # px of --video frames
+KEYBOARD_VIEW_SIZE = 400  # px of the window keyboard play is shown in
 SHARDS_DIR = ".shards"
 EPISODE_IDS_FILE = Path("meta") / "plato_episode_ids.json"  # episode i of the recording played seed + i
 
@@ -89,10 +91,19 @@ def episodes_to_record(root: Path, resume: bool, episodes: int | None) -> Sequen
     return [i for i in range(episodes) if i not in done]
 
 
-def make_world(world: str, video: bool = False, render_size: int = 96) -> gym.Env:
+def make_world(world: str, video: bool = False, keyboard: bool = False) -> gym.Env:
+    """The world to record in, rendering only when something looks at the frames.
+
+    Keyboard play shows them in a 400 px window (as ``plato-teleop``; with ``--video`` that is also the
+    stored size), ``--video`` alone stores 96 px frames; otherwise nothing is drawn, which makes the 3D
+    worlds' resets twice as fast.
+    """
     if world not in WORLDS:
         raise ValueError(f"Unknown world {world!r}; choose one of {sorted(WORLDS)}.")
-    kwargs = {"render_mode": "rgb_array", "render_size": render_size} if video else {"render_mode": None}
+    if keyboard or video:
+        kwargs = {"render_mode": "rgb_array", "render_size": KEYBOARD_VIEW_SIZE if keyboard else VIDEO_SIZE}
+    else:
+        kwargs = {"render_mode": None}
     return gym.make(WORLDS[world], disable_env_checker=True, **kwargs).unwrapped
 
 
@@ -216,7 +227,7 @@ def record_shard(
     """
     from plato_lerobot.datasets.writer import episode_writer
 
-    env = make_world(world, video)
+    env = make_world(world, video, keyboard=source == "keyboard")
     dataset = open_dataset(repo_id, root, world, env, video, resume)
     writer = episode_writer(dataset)  # skips LeRobot's row-wise image embed when there are no cameras
     saved_ids = recorded_episode_ids(root)

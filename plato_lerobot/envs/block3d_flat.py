@@ -63,7 +63,8 @@ class Block3DFlatEnv(PandaTabletopEnv):
     ## Arguments
     - ``task``: push_forward, push_left, push_backward, push_right, rotate_pos (counter-clockwise
       seen from above), rotate_neg, or None for free play.
-    - ``fixed_mass``, ``randomize_robot_start``, ``render_mode`` ("rgb_array" or "human"),
+    - ``fixed_mass``, ``randomize_robot_start``, ``render_mode`` ("rgb_array", "human", or None:
+      no rendering, the robot is loaded without visual meshes, resets twice as fast),
       ``render_size``, ``gui``; ``num_substeps`` (pybullet substeps per 0.02 s, spec 40; fewer is
       faster but is not the released physics).
     """

@@ -316,7 +316,9 @@ class PandaTabletopEnv(gym.Env):
     def _static_box(self, b, centre, half_extents, color) -> int:
         collision = b.createCollisionShape(pybullet.GEOM_BOX, halfExtents=list(half_extents))
         visual = b.createVisualShape(pybullet.GEOM_BOX, halfExtents=list(half_extents), rgbaColor=color)
-        body = b.createMultiBody(0.0, collision, visual, list(centre))
+        # A static rigid body rather than a fixed-base multibody: its solver terms are exact zeros either way
+        # (bit-identical trajectories, checked), but Bullet no longer integrates and re-bounds it 200x a step.
+        body = b.createMultiBody(0.0, collision, visual, list(centre), useMaximalCoordinates=True)
         b.changeDynamics(body, -1, lateralFriction=SURFACE_FRICTION, rollingFriction=SURFACE_FRICTION,
                          spinningFriction=SURFACE_FRICTION, contactStiffness=1.0, contactDamping=0.9)
         return body
@@ -341,7 +343,9 @@ class PandaTabletopEnv(gym.Env):
         b.resetSimulation()
         self._set_engine_parameters(b)
         self._build_tabletop(b)
-        self.robot = b.loadURDF("franka_panda/panda.urdf", ROBOT_BASE, useFixedBase=True)
+        # Visual meshes only feed the renderer; without one, skipping them halves a reset (physics unchanged).
+        flags = pybullet.URDF_IGNORE_VISUAL_SHAPES if self.render_mode is None and not self.gui else 0
+        self.robot = b.loadURDF("franka_panda/panda.urdf", ROBOT_BASE, useFixedBase=True, flags=flags)
         for joint, damping in zip(ARM_JOINTS, ARM_DAMPING):
             b.changeDynamics(self.robot, joint, jointDamping=damping)
         for joint in FINGER_JOINTS:
@@ -595,6 +599,8 @@ class PandaTabletopEnv(gym.Env):
 
     # --- Rendering -------------------------------------------------------------------------
     def render(self):
+        if self.render_mode is None and not self.gui:  # gymnasium's convention; the robot has no visual meshes
+            return None
         if self.bullet is None:
             return np.zeros((self.render_size, self.render_size, 3), np.uint8)
         b = self.bullet

@@ -10,28 +10,14 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
+from play_timing import time_scripted_play
 from plato_lerobot.envs.block2d import TASKS, Block2DEnv
-from plato_lerobot.play.demonstrator import ScriptedPlay
 
 
 def free_play_steps_per_second(seconds: float) -> tuple[float, float]:
     """(steps/s including the demonstrator, steps/s of env.step alone)."""
-    env, play = Block2DEnv(), ScriptedPlay("block2d", np.random.default_rng(0))
-    steps, step_time, start, episode = 0, 0.0, time.perf_counter(), 0
-    while time.perf_counter() - start < seconds:
-        obs, _ = env.reset(seed=episode)
-        play.reset(obs)
-        episode += 1
-        while (action := play.act(obs)) is not None:
-            t = time.perf_counter()
-            obs, _, _, truncated, _ = env.step(action)
-            step_time += time.perf_counter() - t
-            steps += 1
-            if truncated:
-                break
-    return steps / (time.perf_counter() - start), steps / step_time
+    timing = time_scripted_play(Block2DEnv(), "block2d", seconds)
+    return timing.with_play, timing.env_only
 
 
 def task_resets_per_second(task: str, resets: int) -> float:

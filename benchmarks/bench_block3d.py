@@ -10,11 +10,9 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
+from play_timing import time_scripted_play
 from plato_lerobot.envs import panda_tabletop as base
 from plato_lerobot.envs.block3d import Block3DFlatEnv, Block3DPlatformsEnv
-from plato_lerobot.play.demonstrator import ScriptedPlay
 
 
 class Timed:
@@ -40,27 +38,12 @@ class Timed:
 
 def play_steps_per_second(cls, world: str, seconds: float, substeps: int) -> dict:
     env = cls(render_mode=None, num_substeps=substeps)
-    play = ScriptedPlay(world, np.random.default_rng(0))
     env.reset(seed=0)
     timer = Timed(env)
-    steps, step_time, reset_time, start, episode = 0, 0.0, 0.0, time.perf_counter(), 0
-    while time.perf_counter() - start < seconds:
-        t = time.perf_counter()
-        obs, _ = env.reset(seed=episode)
-        reset_time += time.perf_counter() - t
-        play.reset(obs)
-        episode += 1
-        while (action := play.act(obs)) is not None:
-            t = time.perf_counter()
-            obs, _, _, truncated, _ = env.step(action)
-            step_time += time.perf_counter() - t
-            steps += 1
-            if truncated:
-                break
-    total = time.perf_counter() - start
-    return {"with_play": steps / total, "env_only": steps / step_time, "sim_ms": 1e3 * timer.sim / steps,
-            "control_ms": 1e3 * timer.control / steps, "step_ms": 1e3 * step_time / steps,
-            "reset_ms": 1e3 * reset_time / episode, "episodes": episode, "steps": steps}
+    t = time_scripted_play(env, world, seconds)
+    return {"with_play": t.with_play, "env_only": t.env_only, "sim_ms": 1e3 * timer.sim / t.steps,
+            "control_ms": 1e3 * timer.control / t.steps, "step_ms": 1e3 * t.step_time / t.steps,
+            "reset_ms": 1e3 * t.reset_time / t.episodes, "episodes": t.episodes, "steps": t.steps}
 
 
 def task_resets_per_second(cls, task: str, resets: int, substeps: int) -> tuple[float, float]:

@@ -12,6 +12,7 @@ from plato_lerobot import features as F
 from plato_lerobot.envs import block2d
 from plato_lerobot.envs.block2d import TASKS, Block2DEnv, StartState
 from plato_lerobot.play.demonstrator import ScriptedPlay
+from rollouts import idle_succeeds
 
 
 def hold_still(obs: dict) -> np.ndarray:
@@ -51,12 +52,7 @@ def test_goal_demo_replay_succeeds_and_doing_nothing_fails(task):
                 break
         replay_successes += bool(info[F.INFO_IS_SUCCESS])
         if seed < 15:  # doing nothing, from the very same start and goal
-            obs, _ = idle_env.reset(seed=seed)
-            np.testing.assert_array_equal(obs[F.ENV_GOAL], env.goal)
-            terminated = truncated = False
-            while not (terminated or truncated):
-                obs, _, terminated, truncated, info = idle_env.step(hold_still(obs))
-            idle_successes += bool(info[F.INFO_IS_SUCCESS])
+            idle_successes += idle_succeeds(idle_env, seed, hold_still, env.goal)
     assert replay_successes >= 99
     assert idle_successes == 0
 

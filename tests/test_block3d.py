@@ -18,6 +18,7 @@ from plato_lerobot.envs.block3d_flat import Block3DFlatEnv
 from plato_lerobot.envs.block3d_platforms import Block3DPlatformsEnv
 from plato_lerobot.envs.panda_tabletop import StartState
 from plato_lerobot.play.demonstrator import ScriptedPlay
+from rollouts import idle_succeeds
 
 WORLD_TASKS = [(Block3DFlatEnv, t) for t in Block3DFlatEnv.TASKS] + [(Block3DPlatformsEnv, t) for t in Block3DPlatformsEnv.TASKS]
 IDS = [f"{cls.WORLD_NAME}-{task}" for cls, task in WORLD_TASKS]
@@ -68,12 +69,7 @@ def check_replay(cls, task, seeds, idle_seeds):
         assert env.max_steps == len(demo) + base.EXTRA_EVAL_STEPS
         successes += bool(replay(env, demo).get(F.INFO_IS_SUCCESS))
         if seed in idle_seeds:  # doing nothing, from the very same start and goal
-            obs, _ = idle_env.reset(seed=seed)
-            np.testing.assert_array_equal(obs[F.ENV_GOAL], env.goal)
-            terminated = truncated = False
-            while not (terminated or truncated):
-                obs, _, terminated, truncated, info = idle_env.step(hold_still(obs))
-            idle_successes += bool(info[F.INFO_IS_SUCCESS])
+            idle_successes += idle_succeeds(idle_env, seed, hold_still, env.goal)
     env.close()
     idle_env.close()
     return successes, idle_successes

@@ -1,0 +1,20 @@
+"""Rollout helpers shared by the world tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from plato_lerobot import features as F
+
+
+def idle_succeeds(env, seed: int, hold_still, expected_goal: np.ndarray) -> bool:
+    """Reset ``env`` to ``seed`` (checking it draws ``expected_goal``), do nothing until the episode ends.
+
+    Doing nothing must never count as success: it shows a task's goal is not its start.
+    """
+    obs, _ = env.reset(seed=seed)
+    np.testing.assert_array_equal(obs[F.ENV_GOAL], expected_goal)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(hold_still(obs))
+    return bool(info[F.INFO_IS_SUCCESS])

@@ -287,7 +287,7 @@ def record_parallel(workers: int, root: Path, repo_id: str, episode_ids: Sequenc
     shard_root = root.parent / f"{root.name}{SHARDS_DIR}"
     if shard_root.exists():
         raise FileExistsError(
-            f"{shard_root} holds shards of an earlier recording that were not merged (see its message). "
+            f"{shard_root} holds shards of an earlier recording that could not be merged (that run named them). "
             "Merge what you want to keep with `lerobot-edit-dataset --operation.type merge`, then remove the folder."
         )
     context = mp.get_context("spawn")

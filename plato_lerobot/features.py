@@ -1,6 +1,6 @@
 """Every feature key, column name, dtype and shape of the project, in one place.
 
-The names here are the contract of ``DESIGN.md`` §3 between the worlds, the recorder, the
+The names here are the data contract (README.md, 'Data contract') between the worlds, the recorder, the
 segmentation transform, the policies and evaluation. Import them; never spell a key twice.
 """
 
@@ -67,7 +67,7 @@ SEGMENTATION_COLUMNS = (
     GOAL_END,
 )
 
-FPS = 10  # every world is controlled at 10 Hz (reference spec §0)
+FPS = 10  # every world is controlled at 10 Hz (docs/reference.md, 'Control rate')
 
 
 def scalar_feature(dtype: str) -> dict:

@@ -1,6 +1,6 @@
-"""The in-memory samplers against exact distributions enumerated from reference spec §5.2 / §5.3.
+"""The in-memory samplers against exact distributions enumerated from docs/reference.md, 'Window sampling'.
 
-The reference is written the slow, obvious way, per interaction, from the spec's text (not
+The reference is written the slow, obvious way, per interaction, from that description (not
 from the vectorised code): it enumerates every outcome (interaction, tau^(i) start, tau^(-)
 start, goal) with its exact probability. Many vectorised draws must fit it (chi-square).
 """
@@ -60,7 +60,7 @@ def contact_of(n: int, runs: list[tuple[int, int]]) -> np.ndarray:
 
 
 def reference_plato(interactions, goal_mode: str) -> dict[tuple, Fraction]:
-    """Exact P(interaction, tau_i start, tau_- start, goal of tau_i, goal of tau_-), spec §5.2."""
+    """Exact P(interaction, tau_i start, tau_- start, goal of tau_i, goal of tau_-) of PLATO's sampler."""
     probabilities: dict[tuple, Fraction] = {}
     for k, (base, length, start, cs, ce, end) in enumerate(interactions):
         p_k = Fraction(1, len(interactions))
@@ -83,7 +83,7 @@ def reference_plato(interactions, goal_mode: str) -> dict[tuple, Fraction]:
 
 
 def reference_windows(lengths: np.ndarray, offsets: np.ndarray, mode: str) -> dict[tuple, Fraction]:
-    """Exact P(window start) of spec §5.3 (released: episodes ∝ 1 / max(L - H, 1); uniform: ∝ it)."""
+    """Exact P(window start) of the fixed-H sampler (released: episodes ∝ 1 / max(L - H, 1); uniform: ∝ it)."""
     n_starts = [max(int(length) - H, 1) for length in lengths]
     weights = [Fraction(1, n) if mode == "released_code" else Fraction(n) for n in n_starts]
     total = sum(weights)

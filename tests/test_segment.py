@@ -58,7 +58,7 @@ def tuples(contact: np.ndarray, offsets=None, params: seg.SegmentationParams = P
 
 
 def reference_tuples(contact: np.ndarray, offsets: np.ndarray, params: seg.SegmentationParams) -> list[tuple]:
-    """Spec §5.1 written the slow, obvious way (per episode, per frame) as an oracle."""
+    """docs/reference.md's 'Segmentation' written the slow, obvious way (per episode, per frame)."""
     result = []
     for e in range(len(offsets) - 1):
         c = contact[offsets[e] : offsets[e + 1]]

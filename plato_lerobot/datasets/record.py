@@ -2,9 +2,10 @@
 
     plato-record --world block2d --episodes 20 --root DIR --repo-id local/name --seed 0
 
-Every frame holds the DESIGN.md §3 features: ``observation.state``, ``observation.environment_state``,
-``action`` (the waypoint), ``contact`` (raw interaction bit) and the primitive's name as
-LeRobot's ``task``; ``--video`` adds the rendered frames as ``observation.image``.
+Every frame holds the features of the data contract (README.md, 'Data contract'):
+``observation.state``, ``observation.environment_state``, ``action`` (the waypoint), ``contact``
+(raw interaction bit) and the primitive's name as LeRobot's ``task``; ``--video`` adds the rendered
+frames as ``observation.image``.
 
 Nothing recorded is lost: episodes are saved one by one and the dataset is finalised in a
 ``finally`` block, so Ctrl-C, SIGTERM or a crash leaves a loadable dataset with every finished

@@ -2,7 +2,7 @@
 
 PLATO trains on *interactions*: a pre-interaction stretch where the robot approaches an
 object, the contact itself, and the post-interaction stretch whose object states are the
-goals. This module finds them exactly as the released code does (reference spec §5.1):
+goals. This module finds them exactly as the released code does (docs/reference.md, 'Segmentation'):
 
 1. ``m_t = max(c_{t-3}, ..., c_{t+2})`` per episode (binary dilation, truncated at the
    episode ends): gaps of <= 5 non-contact steps are bridged, a raw run [a, b] becomes
@@ -94,7 +94,7 @@ class SegmentationError(ValueError):
 
 @dataclass(frozen=True)
 class SegmentationParams:
-    """The knobs of spec §5.1. The defaults are the released code's Block2D values."""
+    """The knobs of the segmentation. The defaults are the released code's Block2D values."""
 
     dilate_before: int = 3  # m_t looks back this many steps ...
     dilate_after: int = 2  # ... and ahead this many
@@ -174,7 +174,7 @@ def find_runs(mask: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def interaction_tuples(mask: np.ndarray, offsets: np.ndarray) -> Runs:
-    """Every run of the smoothed contact as ``(start, cs, ce, end)`` (spec §5.1 step 4).
+    """Every run of the smoothed contact as ``(start, cs, ce, end)`` (docs/reference.md, 'Segmentation', step 4).
 
     Tuples are built over all runs, before any filtering: a dropped run still bounds its
     neighbours' pre- and post-interaction.
@@ -189,7 +189,7 @@ def interaction_tuples(mask: np.ndarray, offsets: np.ndarray) -> Runs:
 
 
 def keep_runs(runs: Runs, max_interaction_length: int) -> np.ndarray:
-    """Spec §5.1 step 5: keep runs of smoothed length <= the limit (no limit on the tuple)."""
+    """Segmentation step 5: keep runs of smoothed length <= the limit (no limit on the tuple)."""
     return runs.length <= max_interaction_length
 
 

@@ -16,7 +16,7 @@ from plato_lerobot import features as F
 from plato_lerobot.envs import play_observation_space
 from plato_lerobot.play import block2d_primitives as primitives
 
-# --- World constants (reference spec §1) ------------------------------------------------
+# --- World constants (docs/reference.md, 'Block2D world') --------------------------------
 WORLD_SIZE = 400.0  # px, square box
 GRAVITY = (0.0, -100.0)  # px/s^2
 DAMPING = 0.75  # fraction of velocity kept per second
@@ -38,7 +38,7 @@ SETTLE_STEPS = 30  # env steps of settling at reset
 MAX_START_ANGLE = np.pi / 10
 # Start cells: 6 x 2 grid of 50 px cells near the bottom, centre = cell * 50 + (20, 40).
 START_CELLS = [(i, j) for i in range(6) for j in range(2)]
-# Control (reference spec §7.2).
+# Control (docs/reference.md, 'Waypoint actions and the P-law').
 KP = np.array([1.5, 5.0])
 MAX_SPEED = 150.0  # px/s per axis
 GRAB_THRESHOLD = 0.25
@@ -46,7 +46,7 @@ TETHER_REACH = 1.5  # x max(ego size, block size)
 TETHER_MAX_FORCE = 10_000.0
 RECOIL_IMPULSE = 50_000.0  # "too much force" guard on the ego
 EGO_COLLISION_TYPE, BLOCK_COLLISION_TYPE = 1, 2
-# Evaluation (reference spec §8).
+# Evaluation (docs/reference.md, 'Evaluation').
 POSITION_TOLERANCE = 15.0  # px
 ANGLE_TOLERANCE = np.deg2rad(15.0)
 EXTRA_EVAL_STEPS = 50
@@ -101,7 +101,7 @@ def rotated_box_bounds(pos, size, angle) -> np.ndarray:
 
 
 def is_success(task: Task, object_state: np.ndarray, goal: np.ndarray) -> bool:
-    """Spec §8.2: block centre within 15 px of the goal's, or block angle within 15 degrees."""
+    """Block centre within 15 px of the goal's, or block angle within 15 degrees."""
     if task.criterion == "position":
         return bool(np.linalg.norm(object_state[0:2] - goal[0:2]) < POSITION_TOLERANCE)
     return bool(abs(wrap_angle(object_state[4] - goal[4])) < ANGLE_TOLERANCE)
@@ -115,7 +115,7 @@ class Block2DEnv(gym.Env):
     middle at y=300). A red 40x40 kinematic "ego" moves freely (it passes through ledges) and
     can push the block or tie a rope (a pymunk slide joint) to it when close enough: the
     paper's "tether" action, which lets it pull, lift and rotate the block. Physics follow the
-    released PLATO code (reference spec §1): 10 Hz control, 1/250 s pymunk substeps, damping
+    released PLATO code (docs/reference.md, 'Block2D world'): 10 Hz control, 1/250 s pymunk substeps, damping
     0.75, block speed capped at 100 px/s.
 
     ## Action Space
@@ -241,7 +241,7 @@ class Block2DEnv(gym.Env):
             self._simulate(np.zeros(2))
 
     def _draw_start(self) -> StartState:
-        """Spec §1.4: two distinct grid cells, the higher one for the ego; random size and mass."""
+        """The released start: two distinct grid cells, the higher one for the ego; random size and mass."""
         cells = self.np_random.choice(len(START_CELLS), size=2, replace=False)
         centres = [np.array(START_CELLS[c]) * 50.0 + (20.0, 40.0) for c in cells]
         ego, block = sorted(centres, key=lambda c: c[1], reverse=True)
@@ -320,7 +320,7 @@ class Block2DEnv(gym.Env):
             self.space.add(self.tether)
 
     def _action_to_command(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
-        """Waypoint P-law (spec §7.2) or raw velocity, both capped at ±150 px/s per axis."""
+        """Waypoint P-law or raw velocity, both capped at ±150 px/s per axis."""
         if self.control == "waypoint":
             velocity = KP * (action[0:2] - np.asarray(self.ego.position))
             return np.clip(velocity, -MAX_SPEED, MAX_SPEED), bool(action[2] > GRAB_THRESHOLD)

@@ -16,7 +16,7 @@ TASKS = {
 
 
 class Block3DFlatEnv(PandaTabletopEnv):
-    """A Franka Panda over a walled tabletop with one box (reference spec §2, §3.1).
+    """A Franka Panda over a walled tabletop with one box (docs/reference.md, '3D worlds').
 
     ## Description
     pybullet (DIRECT; ``gui=True`` or ``render_mode="human"`` opens the GUI) at 10 Hz control,
@@ -30,7 +30,7 @@ class Block3DFlatEnv(PandaTabletopEnv):
     ``Box(7)``: waypoint ``(x, y, z, roll, pitch, yaw, gripper)`` for the end-effector (the
     Franka grasp point between the finger pads), Euler in radians, gripper 0 (open) .. 255
     (closed). Each step the world moves the OSC set-point one speed-capped P-step toward it
-    (spec §7.2: gains (30, 30, 10), 0.4 m/s; orientation gain 30, 10 rad/s; gripper 20, 150/s).
+    (the released P-law: gains (30, 30, 10), 0.4 m/s; orientation gain 30, 10 rad/s; gripper 20, 150/s).
 
     ## Observation Space
     ``Dict`` of float32 arrays:
@@ -65,7 +65,7 @@ class Block3DFlatEnv(PandaTabletopEnv):
       seen from above), rotate_neg, or None for free play.
     - ``fixed_mass``, ``randomize_robot_start``, ``render_mode`` ("rgb_array", "human", or None:
       no rendering, the robot is loaded without visual meshes, resets twice as fast),
-      ``render_size``, ``gui``; ``num_substeps`` (pybullet substeps per 0.02 s, spec 40; fewer is
+      ``render_size``, ``gui``; ``num_substeps`` (pybullet substeps per 0.02 s, released 40; fewer is
       faster but is not the released physics).
     """
 

@@ -12,7 +12,9 @@ TASKS = {
 
 
 class Block3DPlatformsEnv(PandaTabletopEnv):
-    """Block3D-Flat plus four platforms 0.04 m high along the walls (reference spec §3.2).
+    """Block3D-Flat plus four platforms 0.04 m high along the walls.
+
+    Released geometry: docs/reference.md, 'Table, walls and platforms'.
 
     Same robot, controller, action, observation, success and termination as
     :class:`~plato_lerobot.envs.block3d_flat.Block3DFlatEnv`. The platforms (0.08 m wide, top 0.04 m above the surface) are static

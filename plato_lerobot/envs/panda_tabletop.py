@@ -1,10 +1,10 @@
 """Shared 3D base: a Franka Panda over a procedural tabletop in pybullet, under operational-space torque control.
 
 Everything of the released ``BlockEnv3D`` / ``RobotBulletEnv`` that the two block worlds share
-(reference spec §2): the simulation parameters, the Panda (``pybullet_data/franka_panda/panda.urdf``
+(docs/reference.md, '3D worlds'): the simulation parameters, the Panda (``pybullet_data/franka_panda/panda.urdf``
 with the Franka hand; the authors' Robotiq variant is not public), the table slab and its four walls
-(optionally the four platforms of §3.2), one randomised box, the 50 Hz OSC torque controller, the
-waypoint P-law of §7.2, observations, contact, success and goal generation. The worlds themselves
+(optionally the four platforms), one randomised box, the 50 Hz OSC torque controller, the
+waypoint P-law, observations, contact, success and goal generation. The worlds themselves
 (``block3d.py``) only name their tasks and whether they have platforms.
 
 Deliberate choices (also in ``docs/notes.md``, "3D worlds"):
@@ -40,7 +40,7 @@ from pybullet_utils import bullet_client
 from plato_lerobot import features as F
 from plato_lerobot.envs import play_observation_space
 
-# --- Simulation (reference spec §2.1) ----------------------------------------------------
+# --- Simulation (docs/reference.md, '3D simulation') -------------------------------------
 TIME_STEP = 0.02  # s per stepSimulation
 FRAME_SKIP = 5  # stepSimulation calls per env step -> 10 Hz control, 50 Hz torque updates
 DT = TIME_STEP * FRAME_SKIP
@@ -50,7 +50,7 @@ GRAVITY = -9.81
 SETTLE_SIM_STEPS = 10  # stepSimulation calls after a reset (released code)
 START_SETTLE_STEPS = 5  # extra env steps holding still, so the box is at rest when the episode starts
 
-# --- Robot (spec §2.2, Franka hand) ------------------------------------------------------
+# --- Robot ('3D robot'; here the Franka hand) --------------------------------------------
 ROBOT_BASE = (0.4, 0.5, 0.0)
 ARM_JOINTS = tuple(range(7))
 FINGER_JOINTS = (9, 10)
@@ -67,13 +67,13 @@ FINGER_FRICTION = 1.5
 DOWN_EULER = np.array([np.pi, 0.0, -np.pi / 2])  # gripper pointing down, released start orientation
 START_HEIGHT = 0.35  # m above the surface for a randomised robot start
 
-# --- Controller (spec §2.3, os_torque_control_panda_cfg, xddot_pid) ----------------------
+# --- Controller ('3D controller': os_torque_control_panda_cfg, xddot_pid) ----------------
 KX, KV = 100.0, 20.0
 KQ = 3.0
 KQD = 2.0 * np.sqrt(KQ)
 OSC_REGULARISATION = 1e-6 * np.eye(6)  # keeps the operational-space inertia invertible near singularities
 
-# --- Waypoint P-law (spec §7.2 / §4.3 uniform-velocity mode) -----------------------------
+# --- Waypoint P-law ('Waypoint actions and the P-law'; uniform-velocity mode) -------------
 KP = np.array([30.0, 30.0, 10.0])
 MAX_SPEED = 0.4  # m/s
 KO = 30.0
@@ -82,7 +82,7 @@ KG = 20.0
 MAX_GRIPPER_SPEED = 150.0  # units/s
 GRIPPER_CLOSED = 255.0
 
-# --- Table, walls, platforms (spec §2.6, §3.2, Appendix B) -------------------------------
+# --- Table, walls, platforms ('Table, walls and platforms') --------------------------------
 TABLE_TOP_Z = 0.285
 SLAB_CENTER = (0.42, -0.10, TABLE_TOP_Z - 0.015)
 SLAB_HALF_EXTENTS = (0.30, 0.45, 0.015)
@@ -93,7 +93,7 @@ WALL_THICKNESS, WALL_HEIGHT, WALL_Z_OFFSET = 0.02, 0.16, 0.04
 PLATFORM_WIDTH, PLATFORM_HEIGHT, PLATFORM_Z_OFFSET = 0.08, 0.16 / 3, 0.04 / 3
 PLATFORM_TOP_Z = TABLE_TOP_Z + PLATFORM_Z_OFFSET + PLATFORM_HEIGHT / 2  # 0.04 m above the surface
 
-# --- Object (spec §2.7) --------------------------------------------------------------------
+# --- Object ('3D object and robot start') -------------------------------------------------
 BOX_SIZE_RANGE = (0.025, 0.055)  # each side, m
 BOX_MASS_RANGE = (0.05, 0.15)  # kg, randomised as the paper says
 RELEASED_BOX_MASS = 0.1  # what the released code simulates (fixed_mass=True)
@@ -101,7 +101,7 @@ BOX_YAW_RANGE = (-np.pi / 4, np.pi / 4)
 START_FRACTION_FLAT, START_FRACTION_PLATFORMS = 0.7, 0.5
 MAX_START_TILT = np.deg2rad(5.0)
 
-# --- Evaluation (spec §8) ------------------------------------------------------------------
+# --- Evaluation ('Evaluation') ------------------------------------------------------------
 POSITION_TOLERANCE = 0.025
 ANGLE_TOLERANCE = np.deg2rad(15.0)
 EXTRA_EVAL_STEPS = 50
@@ -194,7 +194,7 @@ def orientation_error(target_quat, quat) -> np.ndarray:
 
 
 def quat_angle(a, b) -> float:
-    """Geodesic angle between two orientations (spec §8.2)."""
+    """Geodesic angle between two orientations (docs/reference.md, 'Success tests')."""
     return float(2.0 * np.arccos(min(1.0, abs(float(np.dot(a, b))))))
 
 
@@ -214,19 +214,19 @@ def clip_norm(v, max_norm: float) -> np.ndarray:
 
 
 def push_tasks() -> dict[str, Task]:
-    """The four push tasks both block worlds have (spec §8.3)."""
+    """The four push tasks both block worlds have (docs/reference.md, 'Evaluation tasks')."""
     return {f"push_{d}": Task((f"push_{d}",), "position", f"Push the block {d}.") for d in ("forward", "left", "backward", "right")}
 
 
 def is_success(task: Task, object_state: np.ndarray, goal: np.ndarray) -> bool:
-    """Spec §8.2: object within 0.025 m of the goal position, or within 15 degrees of its orientation."""
+    """Object within 0.025 m of the goal position, or within 15 degrees of its orientation."""
     if task.criterion == "position":
         return bool(np.linalg.norm(object_state[0:3] - goal[0:3]) < POSITION_TOLERANCE)
     return quat_angle(euler_to_quat(object_state[6:9]), euler_to_quat(goal[6:9])) < ANGLE_TOLERANCE
 
 
 def platform_boxes() -> list[tuple[np.ndarray, np.ndarray]]:
-    """(centre, half extents) of the four platforms along the inside of the walls (spec §3.2)."""
+    """(centre, half extents) of the four platforms along the inside of the walls."""
     cx, cy, z = SURFACE_CENTER
     bx, by = SURFACE_BOUNDS / 2
     w, zc = PLATFORM_WIDTH / 2, z + PLATFORM_Z_OFFSET
@@ -269,7 +269,7 @@ class PandaTabletopEnv(gym.Env):
         self.render_mode = render_mode
         self.render_size = render_size
         self.gui = gui or render_mode == "human"
-        self.num_substeps = num_substeps  # spec 40; fewer is faster but is not the released physics
+        self.num_substeps = num_substeps  # released 40; fewer is faster but is not the released physics
 
         self.observation_space = play_observation_space(len(AGENT_POS_NAMES), len(ENVIRONMENT_STATE_NAMES))
         low = np.array([-1.0, -1.0, 0.0, -2 * np.pi, -2 * np.pi, -2 * np.pi, 0.0], np.float32)
@@ -299,7 +299,10 @@ class PandaTabletopEnv(gym.Env):
         return self.bullet
 
     def _set_engine_parameters(self, b) -> None:
-        """Spec §2.1. Set on every build (``resetSimulation`` would silently restore 50 iterations)."""
+        """Released values (docs/reference.md, '3D simulation'), set on every build.
+
+        ``resetSimulation`` would silently restore 50 iterations.
+        """
         b.setPhysicsEngineParameter(
             fixedTimeStep=TIME_STEP,
             numSubSteps=self.num_substeps,
@@ -324,7 +327,7 @@ class PandaTabletopEnv(gym.Env):
         return body
 
     def _build_tabletop(self, b) -> None:
-        """Spec §2.6: slab, four walls on the surface edges; §3.2: four platforms (robot passes through both)."""
+        """Slab, four walls on the surface edges, optional four platforms (robot passes through both)."""
         self.table = self._static_box(b, SLAB_CENTER, SLAB_HALF_EXTENTS, [0.72, 0.6, 0.45, 1])
         cx, cy, z = SURFACE_CENTER
         bx, by = SURFACE_BOUNDS / 2
@@ -378,7 +381,7 @@ class PandaTabletopEnv(gym.Env):
             self._simulate(*hold)
 
     def _start_box(self) -> tuple[np.ndarray, np.ndarray]:
-        """Low and high xy corners of the object start box (spec §2.7, §3.2)."""
+        """Low and high xy corners of the object start box (docs/reference.md, '3D object and robot start')."""
         fraction = START_FRACTION_PLATFORMS if self.PLATFORMS else START_FRACTION_FLAT
         half = fraction * SURFACE_BOUNDS / 2
         return SURFACE_CENTER[:2] - half, SURFACE_CENTER[:2] + half
@@ -397,7 +400,7 @@ class PandaTabletopEnv(gym.Env):
         return StartState(robot_q, pos, yaw, tuple(float(s) for s in size), mass)
 
     def _robot_start_q(self, xy: np.ndarray) -> tuple[float, ...]:
-        """Spec §2.7: IK-place the gripper above ``xy`` at surface + 0.35 m, pointing down."""
+        """Released robot start: IK-place the gripper above ``xy`` at surface + 0.35 m, pointing down."""
         b = self._connect()
         if self.robot is None:
             self._build_world(StartState(tuple(REST_Q), (0.42, 0.13, 0.3), 0.0, (0.04, 0.04, 0.04), 0.1))
@@ -438,7 +441,7 @@ class PandaTabletopEnv(gym.Env):
         self.ee_vel, self.ee_angvel = np.array(link[6]), np.array(link[7])
 
     def _control(self, target_pos: np.ndarray, target_quat: np.ndarray, gripper: float) -> None:
-        """One 50 Hz OSC torque update (spec §2.3) toward the set-point, fingers by position control.
+        """One 50 Hz OSC torque update ('3D controller') toward the set-point, fingers by position control.
 
         ``tau = J^T M_x (Kx e - Kv xdot) + N^T M (Kq (q_rest - q) - Kqd qdot) + ID(q, qdot)``
         """
@@ -472,7 +475,7 @@ class PandaTabletopEnv(gym.Env):
         self._read_robot()
 
     def setpoint(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        """Spec §7.2: one speed-capped P-step from the current pose toward the waypoint ``action``."""
+        """The released P-law: one speed-capped P-step from the current pose toward the waypoint ``action``."""
         position = self.ee_pos + clip_norm(KP * (action[0:3] - self.ee_pos), MAX_SPEED) * DT
         rotation = clip_norm(KO * orientation_error(euler_to_quat(action[3:6]), self.ee_quat), MAX_ANGULAR_SPEED) * DT
         quat = quat_multiply(rotvec_to_quat(rotation), self.ee_quat)
@@ -514,7 +517,7 @@ class PandaTabletopEnv(gym.Env):
         return {F.ENV_AGENT_POS: self.agent_state(), F.ENV_ENVIRONMENT_STATE: self.object_state(), F.ENV_GOAL: self.goal.copy()}
 
     def in_contact(self) -> bool:
-        """Spec §2.8: any contact between any robot link and the object."""
+        """Any contact between any robot link and the object (docs/reference.md, '3D contact')."""
         return bool(self.bullet.getContactPoints(bodyA=self.robot, bodyB=self.box))
 
     def _escaped(self, obs: dict[str, np.ndarray] | None = None) -> bool:

@@ -36,12 +36,12 @@ KINDS = (PUSH, PULL, TIP, SIDE_ROTATE)
 # Sides of the block the ego can work from, as unit directions from the block centre.
 SIDES = {"left": (-1, 0), "right": (1, 0), "top": (0, 1), "bottom": (0, -1)}
 
-REACH_SPEED = 60.0  # px/s per axis while reaching (spec §4.2)
+REACH_SPEED = 60.0  # px/s per axis while reaching
 VELOCITY_SMOOTHING = 0.8  # reach velocity = 0.8 desired + 0.2 current
 ON_GROUND_HEIGHT = 20.0  # a block whose bbox bottom is below this is "on the ground"
 WALL_MARGIN = 5.0  # primitives moving into a wall closer than this are infeasible
-TIMEOUT_STEPS = 100  # per-primitive step limit (spec §4.1, Block2D)
-RETREAT_STEPS = (5, 12)  # randint range of retreat steps in play (spec §4.1)
+TIMEOUT_STEPS = 100  # per-primitive step limit (Block2D)
+RETREAT_STEPS = (5, 12)  # randint range of retreat steps in play
 WAIT_STEPS = 6  # zero-motion steps after a push / pull
 SIDE_ROTATE_DROP_SPEED = 80.0  # px/s
 PHASE, CARROT = "phase", "carrot"
@@ -102,7 +102,7 @@ class Choice:
         return f"{self.side}_side_rotate"
 
 
-# --- Feasibility (spec §4.2, "get_push_pull_lift_tip_srot..." meta-policy) -----------------
+# --- Feasibility (docs/reference.md, 'Block2D primitives'; "get_push_pull_lift_tip_srot...") ---
 
 
 def side_target(scene: Scene, side: str) -> np.ndarray:

@@ -1,8 +1,8 @@
 """Scripted Block3D primitives: push (4 directions), top-rotate (+/-) and lift-place onto a platform.
 
 Each primitive is a generator of *waypoint actions* ``(x, y, z, roll, pitch, yaw, gripper)``
-that the world's P-law tracks (reference spec §4.3 for the machinery, §4.4 for the primitives,
-§7.2 for the P-law). All primitives run in the released *uniform-velocity mode* (what every paper
+that the world's P-law tracks (docs/reference.md, '3D primitive machinery', '3D block primitives', 'Waypoint
+actions and the P-law'). All primitives run in the released *uniform-velocity mode* (what every paper
 dataset used): each motion phase is a single waypoint, the phase's full displacement, held until
 the end-effector is within tolerance of it or a step cap is reached. The world applies exactly the
 learned policy's post-processing P-law to it, so a recorded waypoint is what a policy regresses
@@ -27,12 +27,12 @@ from plato_lerobot.envs import panda_tabletop as world
 from plato_lerobot.play.primitive import Primitive, Waypoints
 
 PUSH, TOP_ROTATE, LIFT = "push", "top_rotate", "lift"
-# Motion directions (spec §4.3 motion names): forward = +y (toward the robot base), right = +x.
+# Motion directions (the released motion names): forward = +y (toward the robot base), right = +x.
 DIRECTIONS = {"forward": (0.0, 1.0), "left": (-1.0, 0.0), "backward": (0.0, -1.0), "right": (1.0, 0.0)}
 
-TIMEOUT_STEPS = 120  # per-primitive cap set by the meta-policy (spec §4.1)
+TIMEOUT_STEPS = 120  # per-primitive cap set by the meta-policy
 REACH_CAP = 40  # reach phase = timeout / 3
-MOVE_CAP = 40  # one uniform-velocity waypoint (spec §4.3)
+MOVE_CAP = 40  # one uniform-velocity waypoint
 ROTATE_CAP = 25
 RETREAT_CAP = 25
 POSITION_TOLERANCE = 0.005  # m, "reached"
@@ -144,7 +144,7 @@ def base_ray(scene: Scene) -> float:
 
 
 def grasp_yaws(scene: Scene) -> list[float]:
-    """Gripper yaws closing the fingers along each of the box's two most horizontal axes (spec §4.3)."""
+    """Gripper yaws closing the fingers along each of the box's two most horizontal axes."""
     rotation = scene.rotation
     axes = sorted(range(3), key=lambda i: abs(rotation[2, i]))[:2]
     yaws = []
@@ -156,7 +156,7 @@ def grasp_yaws(scene: Scene) -> list[float]:
 
 
 def nearest_platform_point(scene: Scene, direction: str) -> np.ndarray:
-    """The object's position projected onto the centre-line of the platform in ``direction`` (spec §3.2)."""
+    """The object's position projected onto the centre-line of the platform in ``direction``."""
     d = np.array(DIRECTIONS[direction])
     centre, half = world.SURFACE_CENTER[:2], world.SURFACE_BOUNDS / 2
     inner = half - world.WALL_THICKNESS / 2 - world.PLATFORM_WIDTH / 2  # platform centre-lines
@@ -168,7 +168,7 @@ def nearest_platform_point(scene: Scene, direction: str) -> np.ndarray:
 
 
 def direction_name(vector: np.ndarray) -> str:
-    """Spec §4.3: right (-45, 45], forward (45, 135], left |theta| > 135, backward (-135, -45] degrees."""
+    """Released motion names: right (-45, 45], forward (45, 135], left |theta| > 135, backward (-135, -45] degrees."""
     theta = np.degrees(np.arctan2(vector[1], vector[0]))
     if -45 < theta <= 45:
         return "right"
@@ -271,7 +271,7 @@ def push(scene: Scene, choice: Choice, rng, retreat_distance: float) -> Waypoint
 
 
 def grasp(scene: Scene, rng) -> Generator[np.ndarray, Scene, tuple[Scene, np.ndarray, float]]:
-    """Top grasp (spec §4.4): open, approach from above at a grasp yaw, close. Returns the grasp pose."""
+    """Top grasp: open, approach from above at a grasp yaw, close. Returns the grasp pose."""
     yaws = grasp_yaws(scene)
     yaw = yaws[int(rng.integers(len(yaws)))]
     position = scene.obj_pos.copy()
@@ -315,7 +315,7 @@ def lift(scene: Scene, choice: Choice, rng, retreat_distance: float) -> Waypoint
 
 
 def make_primitive(scene: Scene, choice: Choice, rng: np.random.Generator, single: bool = False) -> Primitive:
-    """Draw the random parameters of ``choice`` (spec §4.4) and return the running primitive.
+    """Draw the random parameters of ``choice`` and return the running primitive.
 
     ``single=True`` is the evaluation goal generator's ``--single_policy`` mode: no retreat.
     """

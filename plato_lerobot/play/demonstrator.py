@@ -1,4 +1,4 @@
-"""The scripted play demonstrator: chains randomised primitives without resets (spec §4.1).
+"""The scripted play demonstrator: chains randomised primitives without resets (docs/reference.md, 'Play episodes').
 
 An episode is one env reset. The demonstrator draws how many primitives to chain (3-5), and
 before each one looks at the current scene, lists the feasible primitives, draws one kind

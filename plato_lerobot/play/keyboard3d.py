@@ -1,7 +1,7 @@
 """Keyboard play in the 3D worlds: arrows move the gripper in x/y, ``w``/``s`` up/down, ``q``/``e`` yaw, ``g`` closes.
 
 The held keys give an end-effector velocity (0.15 m/s, 0.8 rad/s yaw, low-pass filtered as in
-Block2D), emitted as the waypoint whose P-law step (spec §7.2) is that velocity. The gripper
+Block2D), emitted as the waypoint whose P-law step is that velocity. The gripper
 waypoint is 255 while ``g`` is held, else 0. Run it with ``plato-teleop --world block3d_flat``
 (``--gui`` also opens pybullet's GUI); the window, keys and episode handling are the shared
 :class:`~plato_lerobot.play.keyboard.KeyboardPlayer`.

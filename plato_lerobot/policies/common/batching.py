@@ -39,7 +39,7 @@ class Windows:
 
     @property
     def states(self) -> Tensor:
-        """(B, T, r + o): what the posterior encodes (actions are never encoded, spec §6.1)."""
+        """(B, T, r + o): what the posterior encodes (actions are never encoded; docs/reference.md, 'Features')."""
         return torch.cat([self.robot, self.objects], dim=-1)
 
 

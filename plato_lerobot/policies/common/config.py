@@ -1,7 +1,7 @@
 """Configuration fields shared by PLATO, Play-LMP and Play-GCBC.
 
-Defaults are the paper's Block2D (scripted play) table (reference spec §6.4); the code's own
-defaults differ (spec §11 trap 9), so every value a run depends on is a documented field here
+Defaults are the paper's Block2D (scripted play) table; the released code's own defaults differ
+(docs/reference.md, 'Hyper-parameters'), so every value a run depends on is a documented field here
 and saved in ``config.json``.
 """
 
@@ -25,15 +25,15 @@ class PlayConfig(PreTrainedConfig):
 
     Attributes:
         horizon: window length H in steps (10 Hz): Block2D 20, 3D worlds 40 (Block3D-Platforms
-            PLATO 30). The policy is trained on the first H - 1 steps of each window (spec §6.5).
+            PLATO 30). The policy is trained on the first H - 1 steps of each window (docs/reference.md, 'Losses').
         replan_horizon: at test time the plan (z from the prior mean) and the policy GRU state
-            are recomputed / zeroed every this many steps (spec §7.1; 20 for every method).
+            are recomputed / zeroed every this many steps (20 for every method; docs/reference.md, 'Test time').
         policy_hidden_size: hidden size of the 2-layer policy GRU.
         policy_head_size: width of the hidden layers of the MLP after the GRU.
         policy_head_layers: number of hidden layers of that MLP (PLATO / LMP 1, GCBC 2).
         window_sampling: ``released_code`` draws episodes with probability proportional to
-            1 / max(L - H, 1) (spec §5.3, what the paper's baselines used); ``uniform`` makes every
-            H-window of the dataset equally likely. Used by the fixed-window methods.
+            1 / max(L - H, 1) (what the paper's baselines used; docs/reference.md, 'Window sampling');
+            ``uniform`` makes every H-window of the dataset equally likely. Used by the fixed-window methods.
         goal_names: names of the goal entries, copied from the training dataset's features so that
             a world whose goal layout differs is reported by name.
         robot_names, object_names: names of the ``observation.state`` / ``observation.environment_state``
@@ -58,9 +58,9 @@ class PlayConfig(PreTrainedConfig):
             uses the frames' indices as seeds, which costs 17-36 % of a step on one core at batch
             128; ``--batch_size=16 --policy.windows_per_frame=8`` draws 128 windows per step for an
             eighth of the loading (docs/training.md).
-        optimizer_*: Adam as in the released trainer (spec §6.6): lr 2e-4/512 per sample, i.e. 4e-4
-            at batch 1024. They are policy fields because lerobot-train ignores ``--optimizer.*``
-            while ``use_policy_training_preset`` is true (the default); scale the lr with
+        optimizer_*: Adam as in the released trainer (docs/reference.md, 'Optimisation'): lr 2e-4/512
+            per sample, i.e. 4e-4 at batch 1024. They are policy fields because lerobot-train ignores
+            ``--optimizer.*`` while ``use_policy_training_preset`` is true (the default); scale the lr with
             ``--batch_size`` yourself.
     """
 
@@ -124,7 +124,7 @@ class PlayConfig(PreTrainedConfig):
 
         ``make_policy`` fills ``input_features`` with every non-action dataset feature; the
         policy reads robot state, object state and goal only, and the goal must have the object
-        state's layout (spec §6.1: goals are object features only).
+        state's layout (goals are object features only; docs/reference.md, 'Features').
         """
         missing = [key for key in REQUIRED_INPUTS if key not in self.input_features]
         if missing:
@@ -178,7 +178,10 @@ class PlayConfig(PreTrainedConfig):
 
     @property
     def observation_delta_indices(self) -> None:
-        """Single frames: windows are drawn by the policy's in-memory sampler (DESIGN.md §4)."""
+        """Single frames: the policy's in-memory sampler draws the windows.
+
+        Why: docs/training.md, 'Why the policy draws its own windows'.
+        """
         return None
 
     @property
@@ -198,7 +201,7 @@ class LatentPlanConfig(PlayConfig):
         latent_dim: |z| (Block2D 16, 3D 64).
         beta: weight of KL(posterior || prior) (Block2D 1e-3; most 3D PLATO runs 1e-4).
         posterior_hidden_size: hidden size of the 2-layer bidirectional GRU posterior E (the
-            released code ties it to the policy size unless ``--posterior_hidden_size``; spec §9 #9).
+            released code ties it to the policy size unless ``--posterior_hidden_size``).
         prior_width: width W of the prior MLP E' (3 hidden layers).
     """
 

@@ -1,4 +1,4 @@
-"""The networks of the released code's LMP family (reference spec §6.3), shared by all three methods.
+"""The networks of the released code's LMP family (docs/reference.md, 'Networks'), shared by all three methods.
 
 * posterior E: 2-layer bidirectional GRU, read out at the last time index, 2-layer MLP head;
 * prior E': MLP with 3 hidden layers;
@@ -33,7 +33,7 @@ def gaussian(params: Tensor) -> Normal:
 class PosteriorEncoder(nn.Module):
     """q(z | tau): bidirectional GRU over a window of states.
 
-    Read-out as in the released code (spec §9 #8): the output at the *last* time index, whose
+    Read-out as in the released code: the output at the *last* time index, whose
     forward half has seen the whole window and whose backward half only the last frame.
     """
 
@@ -73,5 +73,5 @@ class RecurrentPolicy(nn.Module):
 
 
 def kl_per_sample(posterior: Normal, prior: Normal) -> Tensor:
-    """KL(q || p) in closed form, summed over latent dims (spec §6.5; the batch mean is the loss)."""
+    """KL(q || p) in closed form, summed over latent dims (the batch mean is the loss; docs/reference.md, 'Losses')."""
     return torch.distributions.kl_divergence(posterior, prior).sum(-1)

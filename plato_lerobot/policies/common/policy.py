@@ -8,7 +8,7 @@ the prior sees; everything else is here:
   ``batch["index"]`` only seed the draw (windows, goals and the reparameterisation noise): LeRobot's ``EpisodeAwareSampler`` order is a pure
   function of (seed, epoch, step), so the draws are deterministic under ``--seed``, resume
   exactly with ``--resume=true`` and differ between ranks of a multi-process run;
-* test time (spec §7.1): every ``replan_horizon`` steps z is set to the prior mean and the
+* test time (docs/reference.md, 'Test time'): every ``replan_horizon`` steps z is set to the prior mean and the
   policy GRU state is zeroed; the goal seen at the first step after ``reset()`` is kept for the
   episode.
 """
@@ -125,7 +125,7 @@ class PlayPolicy(PreTrainedPolicy):
         return per_sample.mean(), info
 
     def loss(self, sample: TrainingSample) -> tuple[Tensor, dict]:
-        """Per-sample L1(main) [+ alpha L1(pre)] [+ beta KL] (spec §6.5), and loggable parts."""
+        """Per-sample L1(main) [+ alpha L1(pre)] [+ beta KL] (docs/reference.md, 'Losses'), and loggable parts."""
         z, info = None, {}
         total = torch.zeros(len(sample.main.goal), device=sample.main.goal.device)
         if self.latent_dim:

@@ -2,7 +2,8 @@
 
 Rename -> batch -> device -> normalise (states, object states, goals, each with its own
 statistics), and unnormalise -> cpu. The goal is not batched by LeRobot's batch step when it
-is 1-D (plugin guide §7); the policy broadcasts it itself.
+is 1-D (LeRobot 0.6.1 batches only state, environment state and images); the policy broadcasts
+it itself.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""In-memory samplers of training windows (DESIGN.md §4), exact to reference spec §5.2 and §5.3.
+"""In-memory samplers of training windows, exact to the released code (docs/reference.md, "Window sampling").
 
 LeRobot hands a policy fixed-offset windows only, and long windows through ``LeRobotDataset``
 cost tens of ms per item; PLATO's windows have per-interaction offsets. So the policy reads
@@ -191,7 +191,7 @@ def _matrix(table: pa.Table, key: str) -> np.ndarray:
 
 @dataclass
 class InteractionDraw:
-    """Global frame indices of one batch of PLATO samples (spec §5.2)."""
+    """Global frame indices of one batch of PLATO samples."""
 
     interaction: np.ndarray  # (B,) row of the interaction table
     window: np.ndarray  # (B, H) tau^(i)
@@ -201,7 +201,7 @@ class InteractionDraw:
 
 
 class InteractionSampler:
-    """PLATO's sampler: ``NpInteractionDataset._get_batch`` with ``--do_initiation`` (spec §5.2).
+    """PLATO's sampler: ``NpInteractionDataset._get_batch`` with ``--do_initiation``.
 
     Per sample: an interaction uniformly over all interactions; soft boundary
     ``cs' = max(cs - S, start)``, ``ce' = min(ce + S, end)``; tau^(i) starts uniformly in
@@ -209,7 +209,7 @@ class InteractionSampler:
     ``pe = min(max(cs - 1 + S_init, start), ce')``; frames past the episode's end repeat its
     last frame. Goal, ``paper`` mode: uniform over ``[last frame of tau^(i), end - 1]`` (the
     post-interaction region up to the next contact, ``end`` being exclusive; never before the
-    window's last frame), shared by both windows. ``released_code`` mode (spec §9 #1): each
+    window's last frame), shared by both windows. ``released_code`` mode: each
     window's own last frame.
     """
 
@@ -279,18 +279,18 @@ def interaction_table(frames: PlayFrames) -> dict[str, np.ndarray]:
 
 @dataclass
 class WindowDraw:
-    """Global frame indices of one batch of fixed-H windows (spec §5.3); goal = last frame."""
+    """Global frame indices of one batch of fixed-H windows; goal = last frame."""
 
     window: np.ndarray  # (B, H)
     goal: np.ndarray  # (B,)
 
 
 class WindowSampler:
-    """Play-LMP / Play-GCBC windows of H steps inside one episode (``NpDataset``, spec §5.3).
+    """Play-LMP / Play-GCBC windows of H steps inside one episode (``NpDataset``).
 
     An episode of length L has ``n = max(L - H, 1)`` start positions ``[0, n - 1]`` (the window
     of an episode shorter than H + 1 repeats its last frame). ``released_code``: episode drawn
-    with probability proportional to 1 / n (the code's inverse weighting, spec §9 #13), so short
+    with probability proportional to 1 / n (the code's inverse weighting), so short
     episodes are over-sampled; ``uniform``: proportional to n, i.e. every window equally likely.
     The goal is the window's last frame (hindsight relabelling).
     """

@@ -17,11 +17,11 @@ from plato_lerobot.policies.common.config import GOAL_MODES, LatentPlanConfig
 @PreTrainedConfig.register_subclass("plato")
 @dataclass
 class PlatoConfig(LatentPlanConfig):
-    """PLATO; defaults are the paper's Block2D (scripted) values (reference spec §6.4).
+    """PLATO; defaults are the paper's Block2D (scripted) values (docs/reference.md, 'Hyper-parameters').
 
     Attributes:
         soft_boundary: S, how far the interaction window may start before contact and end after
-            it (spec §5.2); None means H / 2 (paper and README).
+            it; None means H / 2 (paper and README; docs/reference.md, 'Window sampling').
         init_soft_boundary: S_init, how far the pre-interaction window may reach into contact;
             None means S (the released code's default).
         goal_mode: ``released_code`` (default, the released code's rule): each window is conditioned on its own
@@ -55,7 +55,7 @@ class PlatoConfig(LatentPlanConfig):
 @PreTrainedConfig.register_subclass("plato_pre")
 @dataclass
 class PlatoPreConfig(PlatoConfig):
-    """PLATO-PRE ablation (paper §4): the posterior also encodes the pre-interaction window."""
+    """PLATO-PRE ablation (docs/reference.md, 'Ablations'): the posterior also encodes the pre-interaction window."""
 
     posterior_encodes_pre: bool = True
 
@@ -63,6 +63,6 @@ class PlatoPreConfig(PlatoConfig):
 @PreTrainedConfig.register_subclass("plato_r")
 @dataclass
 class PlatoRConfig(PlatoConfig):
-    """PLATO-R ablation (spec §6.7): the prior also receives the robot state r_1."""
+    """PLATO-R ablation (docs/reference.md, 'Ablations'): the prior also receives the robot state r_1."""
 
     prior_sees_robot: bool = True

@@ -1,5 +1,5 @@
 """PLATO: a latent plan z inferred from the interaction window, trained to also explain the
-approach to it (reference spec §5.2, §6.3, §6.5; Appendix A).
+approach to it (docs/reference.md, 'Window sampling', 'Networks', 'Losses').
 
 Training sample: tau^(i) around a contact (soft boundary S), tau^(-) in the approach to it,
 and o_g. The posterior encodes the states of tau^(i) (no actions), the prior sees the object

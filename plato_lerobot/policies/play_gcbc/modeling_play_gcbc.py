@@ -1,4 +1,4 @@
-"""Play-GCBC: L = L1(pi on tau | o_H) on fixed-H play windows (spec §6.5); flushes every 20 steps."""
+"""Play-GCBC: L = L1(pi on tau | o_H) on fixed-H play windows; flushes every 20 steps."""
 
 # No postponed annotations here: LeRobot checks that __init__'s `config` annotation is the config class.
 from plato_lerobot.policies.play_gcbc.configuration_play_gcbc import PlayGCBCConfig

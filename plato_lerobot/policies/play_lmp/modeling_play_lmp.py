@@ -1,4 +1,4 @@
-"""Play-LMP: L = L1(pi on tau | z, o_H) + beta KL(q(z | tau) || p(z | s_1, o_H)) (spec §6.5)."""
+"""Play-LMP: L = L1(pi on tau | z, o_H) + beta KL(q(z | tau) || p(z | s_1, o_H)) (docs/reference.md, 'Losses')."""
 
 # No postponed annotations here: LeRobot checks that __init__'s `config` annotation is the config class.
 import numpy as np

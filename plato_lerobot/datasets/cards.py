@@ -15,13 +15,15 @@ from pathlib import Path
 from plato_lerobot import features as F
 
 CARD_TEMPLATES = Path(__file__).resolve().parents[1] / "dataset_cards"  # shipped inside the package
-PAPER = "https://arxiv.org/abs/2203.00119"
+PAPER = "https://arxiv.org/abs/2203.05630"  # also used by the policies' model card
 HOMEPAGE = "https://sites.google.com/view/plato-corl22/home"  # the paper's project website
 CITATION = """@inproceedings{belkhale2022plato,
   title={PLATO: Predicting Latent Affordances Through Object-Centric Play},
   author={Belkhale, Suneel and Sadigh, Dorsa},
   booktitle={Conference on Robot Learning (CoRL)},
-  year={2022}
+  year={2022},
+  eprint={2203.05630},
+  archivePrefix={arXiv}
 }"""
 
 _PHASES = (

@@ -53,6 +53,7 @@ from tqdm import tqdm
 from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
 from plato_lerobot.datasets.hub import push_dataset, require_hub_token
+from plato_lerobot.datasets.integrity import readable_problem
 
 from plato_lerobot.features import (
     CONTACT,
@@ -747,7 +748,8 @@ def dataset_problem(root: Path, repo_id: str, label: str) -> str | None:
 
     Besides ``meta/info.json`` (a dataset at all) and at least one episode, the input needs
     ``meta/stats.json``: the output copies those statistics and only adds the new columns', so
-    without them it would silently lack the normalisation stats every policy trains with.
+    without them it would silently lack the normalisation stats every policy trains with. Last,
+    every parquet footer must read (``integrity.readable_problem``: the unreadable file and the fix).
     """
     if not root.exists():
         return f"{label} {root} does not exist; give the folder plato-record wrote (the one holding meta/info.json)"
@@ -766,6 +768,9 @@ def dataset_problem(root: Path, repo_id: str, label: str) -> str | None:
         return f"{label} {root} holds no episodes (meta/info.json says total_episodes 0): nothing to segment"
     if not (root / "meta" / "stats.json").is_file():
         return missing_stats_message(root, repo_id, label)
+    unreadable = readable_problem(root)  # LeRobot would say DatasetGenerationError, naming no file
+    if unreadable:
+        return f"{label} {unreadable}"
     return None
 
 

@@ -191,6 +191,24 @@ class PlayPolicy(PreTrainedPolicy):
             return self._fallback_rng
         return np.random.default_rng([self._seed, *anchors.reshape(-1).tolist()])
 
+    # --- the Hub -------------------------------------------------------------------------
+
+    def generate_model_card(self, dataset_repo_id, model_type, license, tags, cfg=None, dataset_meta=None):
+        """PLATO's model card instead of LeRobot's generic one (``push_model_to_hub`` writes it as README.md).
+
+        The method, the paper and its BibTeX, the training dataset, the world and the commands that
+        work with it (``lerobot-eval --env.type=plato_<world>``, loading in Python): see
+        :mod:`.model_card`. Checked by the Hub's card validation as LeRobot's card is, except offline.
+        """
+        from huggingface_hub import constants
+
+        from plato_lerobot.policies.common.model_card import build_model_card
+
+        card = build_model_card(self, dataset_repo_id, model_type, license, tags, cfg=cfg, dataset_meta=dataset_meta)
+        if not constants.HF_HUB_OFFLINE:
+            card.validate()
+        return card
+
     # --- test time -----------------------------------------------------------------------
 
     def reset(self):

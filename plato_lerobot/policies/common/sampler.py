@@ -22,6 +22,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from plato_lerobot.datasets.integrity import require_readable
 from plato_lerobot.features import (
     ACTION,
     GOAL_END,
@@ -67,12 +68,15 @@ class PlayFrames:
 
         A run asked for some episodes only (``--dataset.episodes``, ``--dataset.eval_split``) is refused
         by :func:`refuse_episode_selection`: the selection does not reach here.
+        A parquet file that cannot be read is named, with the fix, before any is read
+        (:func:`plato_lerobot.datasets.integrity.require_readable`).
         """
         require_segmented(features, root, repo_id)
         refuse_episode_selection(root, repo_id)
         files = sorted(Path(root).glob("data/*/*.parquet"))
         if not files:
             raise FileNotFoundError(f"no data/*/*.parquet under {root}: is the dataset downloaded?")
+        require_readable(root)  # names a truncated file and the fix, where pyarrow names none
         table = pa.concat_tables(pq.read_table(f, columns=list(FRAME_COLUMNS + RANGE_COLUMNS)) for f in files)
         table = table.sort_by("index")
         index = table.column("index").to_numpy()

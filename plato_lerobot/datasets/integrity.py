@@ -1,0 +1,85 @@
+"""Unreadable parquet files, named before anything loads a dataset.
+
+LeRobot reads a dataset's ``data/`` and ``meta/episodes/`` parquet files through the ``datasets``
+library, which reports a damaged file (a recording killed before the file was closed, a copy cut
+short, a full disk) as ``DatasetGenerationError``, the file itself named only in an earlier log
+line; pyarrow, which the play samplers read with, says "Parquet magic bytes not found" and no
+file at all. :func:`require_readable` reads each file's footer first (``pq.read_metadata``: the
+last few KB of each file, no rows), so ``plato-segment`` and the samplers can say which file is
+unreadable and how to fix it. A file damaged in its middle with its footer intact passes this
+check; pyarrow then reports it when the rows are read.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from plato_lerobot.features import SEGMENTATION_COLUMNS
+
+CHECKED = ("data", "meta/episodes")  # the parquet folders LeRobot loads (chunk-*/file-*.parquet)
+
+
+class UnreadableDataError(ValueError):
+    """A parquet file of a dataset cannot be read; the message names it and the fix."""
+
+
+def unreadable_files(root: Path | str) -> list[tuple[Path, str]]:
+    """Each parquet file of ``root``'s data and episodes folders whose footer cannot be read, and pyarrow's reason."""
+    root = Path(root)
+    bad = []
+    for folder in CHECKED:
+        for path in sorted((root / folder).glob("*/*.parquet")):
+            try:
+                pq.read_metadata(path)
+            except (OSError, ValueError, pa.ArrowException) as error:
+                bad.append((path, str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__))
+    return bad
+
+
+def _is_segmented(root: Path) -> bool:
+    try:
+        features = json.loads((root / "meta" / "info.json").read_text())["features"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+    return any(key in features for key in SEGMENTATION_COLUMNS)
+
+
+def fix_advice(root: Path) -> str:
+    """How to get a readable dataset back: a raw recording is repaired by ``plato-record --resume``."""
+    if _is_segmented(root):
+        return ("this is a plato-segment output: rerun plato-segment --overwrite on its input (if that input is a "
+                "recording a killed plato-record left unreadable, its plato-record command with --resume repairs it "
+                "first), or restore the file from a copy or the Hub")
+    return (f"if it is a recording that a killed or full-disk plato-record left, rerun that plato-record command with "
+            f"--resume (`plato-record --resume --root {root} ...`): it cuts the unreadable tail and says what it "
+            "dropped; otherwise re-record the dataset or restore the file from a copy or the Hub")
+
+
+def unreadable_message(root: Path | str, bad: list[tuple[Path, str]]) -> str:
+    """One line: the first unreadable file, how many others, and the fix."""
+    root = Path(root)
+    path, reason = bad[0]
+    name = path.relative_to(root).as_posix() if path.is_relative_to(root) else str(path)
+    more = ""
+    if len(bad) > 1:
+        others = ", ".join(str(other.relative_to(root).as_posix()) for other, _ in bad[1:4])
+        more = f" (and {len(bad) - 1} more: {others}{', ...' if len(bad) > 4 else ''})"
+    return (f"dataset {root}: {name} cannot be read ({reason}){more}; the file is cut short or damaged. "
+            f"To fix it: {fix_advice(root)}.")
+
+
+def readable_problem(root: Path | str) -> str | None:
+    """The one-line message of :func:`unreadable_message`, or None when every file's footer reads."""
+    bad = unreadable_files(root)
+    return unreadable_message(root, bad) if bad else None
+
+
+def require_readable(root: Path | str) -> None:
+    """Raise :class:`UnreadableDataError`, naming the file and the fix, unless every parquet footer reads."""
+    problem = readable_problem(root)
+    if problem:
+        raise UnreadableDataError(problem)

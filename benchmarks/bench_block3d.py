@@ -62,7 +62,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--resets", type=int, default=3)
-    parser.add_argument("--substeps", type=int, default=base.NUM_SUBSTEPS, help="pybullet substeps (spec 40)")
+    parser.add_argument("--substeps", type=int, default=base.NUM_SUBSTEPS, help="pybullet substeps (the released code: 40)")
     parser.add_argument("--worlds", default="block3d_flat,block3d_platforms")
     args = parser.parse_args()
     for cls, world in ((Block3DFlatEnv, "block3d_flat"), (Block3DPlatformsEnv, "block3d_platforms")):

@@ -51,7 +51,11 @@ def test_smoke_preset_end_to_end(smoke):
     assert results["copy_baseline_l1"] > 0  # the copy-the-previous-action floor, from the play data
     for row in results["methods"]:
         assert row["samples_per_s_mean"] > 0 and row["train_s_mean"] > 0
-        assert row["final_l1_mean"] > 0
+        assert row["final_l1_mean"] > 0 and 0.0 < row["data_fraction_mean"] < 1.0
+        diagnosed = row["diagnose"]  # plato-diagnose ran on every run: 1 episode per task in smoke
+        assert diagnosed["seeds"] == [0] and 0.0 <= diagnosed["prior_success"] <= 100.0
+        assert diagnosed["demo_speed"] > 10.0 and diagnosed["ego_speed"] >= 0.0
+        assert (diagnosed["posterior_success"] is None) == (row["method"] == "play_gcbc")  # GCBC has no latent
         for task in TASKS:
             cell = row["tasks"][task]
             assert cell["n_episodes"] == 2 and 0.0 <= cell["mean"] <= 100.0
@@ -62,6 +66,7 @@ def test_smoke_preset_end_to_end(smoke):
     assert {r["method"] for r in rows} == {"plato", "play_lmp", "play_gcbc"}
     markdown = (out / "results.md").read_text()
     assert "Push-L" in markdown and "Copy baseline" in markdown and "Settings beyond the defaults" in markdown
+    assert "success, posterior z (%)" in markdown and "LeRobot data share" in markdown
     for name in ("success_bars.png", "latents_tsne.png"):
         assert (out / name).read_bytes()[:8] == PNG, name
     embedding = np.load(out / "latents_tsne.npz")
@@ -71,13 +76,14 @@ def test_smoke_preset_end_to_end(smoke):
     for method in ("plato", "play_lmp", "play_gcbc"):
         assert (out / "runs" / method / "seed0" / "train.done.json").exists()
         assert (out / "runs" / method / "seed0" / "eval.done.json").exists()
+        assert (out / "runs" / method / "seed0" / "diagnose.json").exists()
 
 
 def test_rerun_keeps_finished_runs(smoke):
     out, _ = smoke
     before = (out / "runs" / "plato" / "seed0" / "train.done.json").read_text()
     stdout = run([*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--no-tsne"])
-    assert stdout.count("done before") == 6  # 3 trainings + 3 evaluations kept
+    assert stdout.count("done before") == 9  # 3 trainings, 3 evaluations and 3 diagnoses kept
     assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before
 
 

@@ -105,26 +105,26 @@ def run_benchmark(world: str, preset: Preset, output: Path, jobs: int = 1, tsne:
         else:  # smoke: no held-out recording, the t-SNE shows the training play's interactions
             heldout = dataset
 
-    trainings, evals = [], []
+    trainings, evals, diagnoses = [], [], []
 
     def one(index_key):
         index, key = index_key
         say(f"[run {index + 1}/{len(keys)}] {key.name}")
-        trained = bench.train(key, dataset)
-        evaluated = bench.evaluate(key)
-        return trained, evaluated
+        return bench.train(key, dataset), bench.evaluate(key), bench.diagnose(key)
 
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-        for trained, evaluated in pool.map(one, enumerate(keys)):
+        for trained, evaluated, diagnosed in pool.map(one, enumerate(keys)):
             trainings.append(trained)
             evals.append(evaluated)
+            if diagnosed is not None:
+                diagnoses.append(diagnosed)
 
     say("[results]")
     tasks = world_tasks(world)
     from plato_lerobot.benchmark.diagnostics import copy_baseline_l1
 
     table = results.aggregate(world, tasks, list(preset.methods), trainings, evals, as_dict(preset),
-                              copy_baseline_l1(dataset[0]))
+                              copy_baseline_l1(dataset[0]), diagnoses)
     paths = results.write_all(table, bench.out)
     if heldout is not None:
         checkpoints = {m: bench.checkpoint(RunKey(m, preset.seeds[0])) for m in latent_methods}

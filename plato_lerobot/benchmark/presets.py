@@ -1,4 +1,4 @@
-"""Benchmark presets (budgets) and the paper's numbers to put side by side (reference spec §10).
+"""Benchmark presets (budgets) and the paper's numbers to put side by side (docs/reference.md, 'Paper results').
 
 Measured on the shared 2-core development machine (OMP_NUM_THREADS=1): see the issue-5 note
 for the wall times of ``smoke`` and ``demo``. ``cpu`` (3 methods x 3 seeds, 1,500 steps x 128 at
@@ -35,12 +35,14 @@ class Preset:
     episodes_per_task: int
     seeds: tuple[int, ...]
     methods: tuple[str, ...] = DEFAULT_METHODS
+    windows_per_frame: int = 1  # --policy.windows_per_frame: the networks see batch_size x this many windows
     eval_batch_size: int = 10
     device: str = "cpu"
     record_workers: int = 1
     num_workers: int = 0
     log_freq: int = 50
     tsne_points: int = 300
+    diagnose_episodes: int = 0  # plato-diagnose episodes per task and run (prior vs posterior z, ego speed); 0: none
     description: str = ""
 
     def with_overrides(self, **overrides) -> Preset:
@@ -50,12 +52,12 @@ class Preset:
 PRESETS: dict[str, Preset] = {
     "smoke": Preset(
         "smoke", hours_of_play=0.03, heldout_hours=0.0, steps=10, batch_size=8, optimizer_lr=None, episodes_per_task=2,
-        seeds=(0,), eval_batch_size=2, log_freq=5, tsne_points=100,
+        seeds=(0,), eval_batch_size=2, log_freq=5, tsne_points=100, diagnose_episodes=1,
         description="a few minutes on 2 cores: checks every stage, numbers mean nothing",
     ),
     "demo": Preset(
         "demo", hours_of_play=0.5, heldout_hours=0.1, steps=1500, batch_size=32, optimizer_lr=None, episodes_per_task=10,
-        seeds=(0,), eval_batch_size=10, log_freq=100, tsne_points=300,
+        seeds=(0,), eval_batch_size=10, log_freq=100, tsne_points=300, diagnose_episodes=5,
         description="about 15 minutes on 2 cores: the README's main job (1 seed, short training)",
     ),
     "cpu": Preset(
@@ -66,16 +68,16 @@ PRESETS: dict[str, Preset] = {
     "paper": Preset(
         "paper", hours_of_play=15.0, heldout_hours=0.5, steps=None, batch_size=None, optimizer_lr=None, episodes_per_task=100,
         seeds=(0, 1, 2), methods=METHODS, eval_batch_size=50, device="cuda", record_workers=8, num_workers=4,
-        log_freq=200, tsne_points=500,
+        log_freq=200, tsne_points=500, diagnose_episodes=20,
         description="the paper's scale (15 h scripted play, batch 1024 x 100k steps, 5 methods x 3 seeds), for a GPU",
     ),
 }
 
-# --- the paper's numbers (reference spec §10), success %, mean (std-err) over 3 seeds --------
+# --- the paper's numbers (docs/reference.md, 'Paper results'), success %, mean (std-err) over 3 seeds
 # world -> (task columns in our names, paper column titles, {method: [(mean, se), ...]})
 PAPER: dict[str, dict] = {
     "block2d": {
-        "source": "PLATO (CoRL 2022) Table: Block2D, scripted play (reference spec §10.1)",
+        "source": "PLATO (CoRL 2022), appendix D.1, Block2D success rates, scripted play",
         "tasks": ["push_left", "push_right", "pull_left", "pull_right", "lift", "tip", "side_rotate"],
         "titles": ["Push-L", "Push-R", "Pull-L", "Pull-R", "Lift", "Tip", "Side-Rot"],
         "methods": {
@@ -90,7 +92,8 @@ PAPER: dict[str, dict] = {
 
 # world -> (LeRobot env type, world module with TASKS, configs folder)
 WORLDS: dict[str, dict] = {
-    "block2d": {"env_type": "plato_block2d", "module": "plato_lerobot.envs.block2d", "configs": "block2d"},
+    "block2d": {"env_type": "plato_block2d", "module": "plato_lerobot.envs.block2d", "configs": "block2d",
+                "diagnostics": True},  # plato-diagnose knows this world
 }
 
 

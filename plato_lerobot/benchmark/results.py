@@ -29,8 +29,9 @@ def fmt(mean: float, se: float | None) -> str:
 
 
 def aggregate(world: str, tasks: list[str], methods: list[str], trainings: list[dict], evals: list[dict],
-              preset: dict, copy_baseline_l1: float | None = None) -> dict:
-    """Everything results.* show: per method x task success % mean (se) over seeds, paper values, timing."""
+              preset: dict, copy_baseline_l1: float | None = None, diagnoses: list[dict] | None = None) -> dict:
+    """Everything results.* show: per method x task success % mean (se) over seeds, paper values, timing,
+    and the plato-diagnose summary where there is one."""
     rows = []
     for method in methods:
         runs = [e for e in evals if e["method"] == method]
@@ -55,10 +56,30 @@ def aggregate(world: str, tasks: list[str], methods: list[str], trainings: list[
             "batch_size": trains[0]["batch_size"] if trains else None,
             "eval_s_mean": mean_se([r["eval_s"] for r in runs])[0],
             "final_l1_mean": mean_se([t["final_l1"] for t in trains if t.get("final_l1") is not None])[0],
+            "data_fraction_mean": mean_se([t["data_fraction"] for t in trains if t.get("data_fraction") is not None])[0],
+            "windows_per_frame": trains[0].get("windows_per_frame", 1) if trains else 1,
             "policy_flags": trains[0].get("policy_flags", []) if trains else [],
+            "diagnose": summarise_diagnoses([d for d in diagnoses or [] if d["method"] == method]),
         })
     return {"world": world, "tasks": tasks, "titles": [task_title(world, t) for t in tasks], "preset": preset,
             "paper_source": PAPER.get(world, {}).get("source"), "methods": rows, "copy_baseline_l1": copy_baseline_l1}
+
+
+def summarise_diagnoses(reports: list[dict]) -> dict | None:
+    """Mean over seeds and tasks of plato-diagnose's numbers: success with the prior's and the
+    posterior's z (%, posterior None for methods without a latent) and ego speed against the goal demos'."""
+    if not reports:
+        return None
+
+    def average(source: str, key: str) -> float | None:
+        values = [row[source][key] for report in reports for row in report["tasks"].values() if source in row]
+        return float(np.mean(values)) if values else None
+
+    prior, posterior = average("prior", "success"), average("posterior", "success")
+    return {"seeds": sorted(r["seed"] for r in reports), "episodes_per_task": reports[0]["episodes_per_task"],
+            "prior_success": 100.0 * prior, "posterior_success": None if posterior is None else 100.0 * posterior,
+            "ego_speed": average("prior", "speed"),
+            "demo_speed": float(np.mean([row["demo_speed"] for r in reports for row in r["tasks"].values()]))}
 
 
 def markdown(results: dict) -> str:
@@ -83,14 +104,30 @@ def markdown(results: dict) -> str:
             avg = np.mean([row["tasks"][t]["paper_mean"] for t in tasks if row["tasks"][t]["paper_mean"] is not None])
             lines.append(f"| {row['name']} (paper) | " + " | ".join(paper) + f" | {avg:.1f} |")
     copy_l1 = results.get("copy_baseline_l1")
-    lines += ["", "| method | steps x batch | training time (s) | samples/s | eval time per seed (s) | final training L1 |",
-              "|---|---|---|---|---|---|"]
+    lines += ["", "| method | steps x batch (x windows per frame) | training time (s) | samples/s | LeRobot data share "
+              "of a step | eval time per seed (s) | final training L1 |", "|---|---|---|---|---|---|---|"]
     for row in results["methods"]:
-        l1 = row.get("final_l1_mean")
-        lines.append(f"| {row['name']} | {row['steps']} x {row['batch_size']} | "
+        l1, data = row.get("final_l1_mean"), row.get("data_fraction_mean")
+        k = row.get("windows_per_frame", 1)
+        lines.append(f"| {row['name']} | {row['steps']} x {row['batch_size']}{f' x {k}' if k > 1 else ''} | "
                      f"{fmt(row['train_s_mean'], row['train_s_se'])} | "
-                     f"{fmt(row['samples_per_s_mean'], row['samples_per_s_se'])} | {row['eval_s_mean']:.0f} | "
+                     f"{fmt(row['samples_per_s_mean'], row['samples_per_s_se'])} | "
+                     f"{'-' if data is None or data != data else f'{data:.0%}'} | {row['eval_s_mean']:.0f} | "
                      f"{'-' if l1 is None or l1 != l1 else f'{l1:.3f}'} |")
+    diagnosed = [row for row in results["methods"] if row.get("diagnose")]
+    if diagnosed:
+        first = diagnosed[0]["diagnose"]
+        lines += ["", f"`plato-diagnose`, {first['episodes_per_task']} episodes per task and seed, averaged over tasks "
+                  "and seeds: success with the prior's z (what `lerobot-eval` measures, on other start states) and "
+                  "with the posterior's z of the goal demo's interaction (a gap: a weak prior); the mean speed of "
+                  "the ego in the rollouts against the goal demos'.", "",
+                  "| method | success, prior z (%) | success, posterior z (%) | ego speed (px/s) | goal demos (px/s) |",
+                  "|---|---|---|---|---|"]
+        for row in diagnosed:
+            d = row["diagnose"]
+            posterior = "-" if d["posterior_success"] is None else f"{d['posterior_success']:.1f}"
+            lines.append(f"| {row['name']} | {d['prior_success']:.1f} | {posterior} | {d['ego_speed']:.1f} | "
+                         f"{d['demo_speed']:.1f} |")
     if copy_l1 is not None:
         lines += ["", f"Copy baseline (the previous action held) on the training play: normalised L1 {copy_l1:.3f}. "
                   "A policy whose training L1 is near it has learned little beyond copying."]

@@ -198,6 +198,8 @@ class Benchmark:
         if self.preset.optimizer_lr is not None:
             flags = [f for f in flags if not f.startswith("--policy.optimizer_lr=")]
             flags.append(f"--policy.optimizer_lr={self.preset.optimizer_lr}")
+        if self.preset.windows_per_frame > 1:
+            flags.append(f"--policy.windows_per_frame={self.preset.windows_per_frame}")
         return flags
 
     def train(self, key: RunKey, dataset: tuple[Path, str]) -> dict:
@@ -234,7 +236,8 @@ class Benchmark:
         l1 = [float(m["l1"]) for line in text.splitlines() if (m := L1_LINE.search(line))]
         result = {"method": key.method, "seed": key.seed, "steps": steps, "batch_size": batch,
                   "train_s": seconds, "resumed": resumed, "policy_flags": self.policy_flags(key.method),
-                  "final_l1": l1[-1] if l1 else None, **throughput(text, batch, steps, seconds)}
+                  "windows_per_frame": self.preset.windows_per_frame, "final_l1": l1[-1] if l1 else None,
+                  **throughput(text, batch * self.preset.windows_per_frame, steps, seconds)}
         write_json(done, result)
         self.say(f"    done in {seconds:.0f} s, {result['samples_per_s']:.0f} samples/s")
         return result
@@ -283,6 +286,27 @@ class Benchmark:
         self.say(f"    done in {seconds:.0f} s: {summary}")
         return result
 
+    def diagnose(self, key: RunKey) -> dict | None:
+        """plato-diagnose on the run's checkpoint: success with the prior's and the posterior's z and the
+        ego's speed against the goal demos' (worlds with diagnostics only; the preset's episodes)."""
+        episodes = self.preset.diagnose_episodes
+        if not episodes or not WORLDS[self.world].get("diagnostics"):
+            return None
+        run = self.run_dir(key)
+        done = run / "diagnose.json"
+        if (report := read_json(done)) is not None:
+            self.say(f"  diagnose {key.name}: done before, kept")
+            return report
+        self.say(f"  diagnose {key.name}: {episodes} episodes per task with the prior's and the posterior's z")
+        tmp = run / "diagnose.partial.json"  # write_json uses diagnose.json.tmp
+        self.execute(f"diagnose {key.name}", [command_path("plato-diagnose"), f"--checkpoint={self.checkpoint(key)}",
+                                             f"--episodes={episodes}", f"--output={tmp}"],
+                     f"diagnose_{key.method}_seed{key.seed}", progress=True)
+        report = {"method": key.method, "seed": key.seed, **read_json(tmp)}
+        write_json(done, report)
+        tmp.unlink()
+        return report
+
     def eval_args(self, key: RunKey, task: str, n: int, batch: int, out: Path) -> list[str]:
         return [
             command_path("lerobot-eval"), f"--policy.path={self.checkpoint(key)}", f"--env.type={self.env_type}",
@@ -299,14 +323,17 @@ class Benchmark:
         return list(importlib.import_module(WORLDS[self.world]["module"]).TASKS)
 
 
-def throughput(log: str, batch: int, steps: int, seconds: float) -> dict:
-    """samples/s = batch / (updt_s + data_s) over the log windows after the first (warm-up)."""
+def throughput(log: str, samples: int, steps: int, seconds: float) -> dict:
+    """samples/s = samples per step / (updt_s + data_s) and LeRobot's data share of a step, over the
+    log windows after the first (warm-up)."""
     windows = [m for line in log.splitlines() if (m := LOG_LINE.search(line))]
     windows = windows[1:] or windows
     if windows:
-        step_s = sum(float(m["updt"]) + float(m["data"]) for m in windows) / len(windows)
-        return {"step_s": step_s, "samples_per_s": batch / step_s if step_s > 0 else float("nan")}
-    return {"step_s": seconds / max(steps, 1), "samples_per_s": batch * steps / seconds}
+        data_s = sum(float(m["data"]) for m in windows) / len(windows)
+        step_s = sum(float(m["updt"]) for m in windows) / len(windows) + data_s
+        return {"step_s": step_s, "samples_per_s": samples / step_s if step_s > 0 else float("nan"),
+                "data_fraction": data_s / step_s if step_s > 0 else float("nan")}
+    return {"step_s": seconds / max(steps, 1), "samples_per_s": samples * steps / seconds, "data_fraction": None}
 
 
 def parse_eval_info(info: dict) -> dict:

@@ -61,8 +61,9 @@ PRESETS: dict[str, Preset] = {
         description="about 15 minutes on 2 cores: the README's main job (1 seed, short training)",
     ),
     "cpu": Preset(
-        "cpu", hours_of_play=2.0, heldout_hours=0.2, steps=1500, batch_size=128, optimizer_lr=3e-3, episodes_per_task=20,
-        seeds=(0, 1, 2), eval_batch_size=10, record_workers=2, log_freq=200, tsne_points=400,
+        "cpu", hours_of_play=2.0, heldout_hours=0.2, steps=3000, batch_size=16, optimizer_lr=3e-3, episodes_per_task=20,
+        seeds=(0, 1, 2), windows_per_frame=8, eval_batch_size=10, record_workers=2, log_freq=200, tsne_points=400,
+        diagnose_episodes=10,
         description="3 methods x 3 seeds, about 25 minutes on 2 cores with --jobs 2; resumable, run it in the background",
     ),
     "paper": Preset(

@@ -40,6 +40,21 @@ class TrainingSample:
     rng: np.random.Generator | None = None  # draws the masked-input dropout of this batch
 
 
+def flush_subnormals() -> None:
+    """Compute float32 subnormals as zero in this (training) process.
+
+    Some weights get an exactly zero gradient by design: the posterior reads the bi-GRU's output at
+    the last time index, where the reverse direction of the top layer has only seen its zero start
+    state, so that layer's ``weight_hh_reverse`` never learns (the released read-out); dead ReLUs of
+    the prior's MLP do the same. Adam's first moment of such a weight decays as 0.9^t and is
+    subnormal after ~800 steps. On x86 CPUs every operation on a subnormal is assisted in microcode:
+    at step 3,000 of PLATO on Block2D, 72k of 1.7M Adam values were subnormal and a step took 3.2x
+    as long as with them flushed to zero (docs/training.md, "Subnormal numbers"). Values below
+    1.2e-38 do not change what the networks learn.
+    """
+    torch.set_flush_denormal(True)
+
+
 class PlayPolicy(PreTrainedPolicy):
     """Goal-conditioned recurrent policy, optionally with a latent plan z (the LMP family)."""
 
@@ -89,6 +104,7 @@ class PlayPolicy(PreTrainedPolicy):
 
     def build_training_data(self, dataset_meta, dataset_stats) -> tuple[NormalisedFrames, object]:
         """Read the segmented dataset on disk and make the sampler (never part of a checkpoint)."""
+        flush_subnormals()
         frames = PlayFrames.from_root(dataset_meta.root, dataset_meta.features, dataset_meta.repo_id)
         stats = dataset_stats if dataset_stats is not None else dataset_meta.stats
         self.config.goal_names = dataset_meta.features.get(OBS_GOAL, {}).get("names")

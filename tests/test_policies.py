@@ -368,3 +368,23 @@ def test_two_process_training_with_torchrun(play, tmp_path):
     ], timeout=400)
     assert "4 x 2 = 8" in log
     assert np.isfinite(float(log.split("loss:")[-1].split()[0]))
+
+
+def test_training_flushes_subnormals(play):
+    """Zero-gradient weights by design (the posterior's top reverse GRU layer) leave Adam moments
+    that decay into float32 subnormals, 3x slower on x86: a training policy flushes them."""
+    if not torch.set_flush_denormal(False):
+        pytest.skip("this CPU cannot flush subnormals")
+    subnormal = torch.tensor([1e-39])
+    try:
+        assert (subnormal * 1.0).item() != 0.0
+        policy = make_policy(PreTrainedConfig.get_choice_class("plato")(device="cpu"), ds_meta=metadata(play))
+        assert (subnormal * 1.0).item() == 0.0
+        loss, _ = policy.forward({"index": torch.arange(8)})
+        loss.backward()
+        gru = policy.posterior.gru
+        top_reverse = getattr(gru, f"weight_hh_l{gru.num_layers - 1}_reverse")
+        assert top_reverse.grad is not None and torch.count_nonzero(top_reverse.grad) == 0
+        assert torch.count_nonzero(gru.weight_hh_l0_reverse.grad) > 0
+    finally:
+        torch.set_flush_denormal(False)

@@ -110,6 +110,11 @@ def compare(before: Path, after: Path) -> int:
         print(f"nothing captured in {before}")
         return 1
     for name in names:
+        failures_before = failures
+        if not (after / name).exists():
+            print(f"{name}: missing in {after}")
+            failures += 1
+            continue
         a, b = np.load(before / name, allow_pickle=True), np.load(after / name, allow_pickle=True)
         if sorted(a.files) != sorted(b.files):
             print(f"{name}: keys differ: {sorted(set(a.files) ^ set(b.files))}")
@@ -123,7 +128,7 @@ def compare(before: Path, after: Path) -> int:
                 failures += 1
         frames = next((len(a[k]) for k in a.files if k.endswith("/frame_index")), None)
         print(f"{name}: {len(a.files)} arrays" + (f", {frames} frames" if frames is not None else "")
-              + (" identical" if not failures else ""))
+              + (" identical" if failures == failures_before else f" ({failures - failures_before} differ)"))
     print("IDENTICAL" if not failures else f"{failures} DIFFERENCES")
     return 1 if failures else 0
 

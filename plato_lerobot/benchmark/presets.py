@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from plato_lerobot.envs.registry import WORLDS as REGISTRY
+
 METHODS = ("plato", "play_lmp", "play_gcbc", "plato_pre", "plato_r")
 DEFAULT_METHODS = ("plato", "play_lmp", "play_gcbc")
 METHOD_NAMES = {
@@ -90,10 +92,14 @@ PAPER: dict[str, dict] = {
     },
 }
 
-# world -> (LeRobot env type, world module with TASKS, configs folder)
+# The worlds the benchmark runs (the 3D ones have no benchmark table yet: issue 11, item 4).
+BENCHMARK_WORLDS = ("block2d",)
+# world -> (LeRobot env type, world module with TASKS, configs folder, whether plato-diagnose knows it),
+# read from the world registry (plato_lerobot/envs/registry.py)
 WORLDS: dict[str, dict] = {
-    "block2d": {"env_type": "plato_block2d", "module": "plato_lerobot.envs.block2d", "configs": "block2d",
-                "diagnostics": True},  # plato-diagnose knows this world
+    name: {"env_type": spec.env_type, "module": spec.benchmark_tasks, "configs": spec.configs,
+           "diagnostics": spec.diagnostics}
+    for name, spec in ((name, REGISTRY[name]) for name in BENCHMARK_WORLDS)
 }
 
 

@@ -1,4 +1,4 @@
-"""Dataset cards: a per-world template (``dataset_cards/<world>.md``) inside LeRobot's own card.
+"""Dataset cards: a per-world template (the registry entry's ``dataset_card`` in ``dataset_cards/``) inside LeRobot's own card.
 
 The recorder and the segmentation transform describe what they wrote (world, source, hours,
 primitive counts, segmentation parameters, how to train); LeRobot's ``create_lerobot_dataset_card``
@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from plato_lerobot import features as F
+from plato_lerobot.envs.registry import WORLDS
 
 CARD_TEMPLATES = Path(__file__).resolve().parents[1] / "dataset_cards"  # shipped inside the package
 PAPER = "https://arxiv.org/abs/2203.05630"  # also used by the policies' model card
@@ -76,7 +77,8 @@ def features_table(features: dict[str, dict]) -> str:
 def card_description(world: str, body: str, features: dict[str, dict]) -> str:
     """The world's template with ``body`` (what this dataset holds) and its Features table filled in."""
     table = features_table(features)
-    template = CARD_TEMPLATES / f"{world}.md"
+    spec = WORLDS.get(world)  # the world's registry entry names its template
+    template = spec.dataset_card_path if spec else CARD_TEMPLATES / f"{world}.md"
     if not template.exists():
         return f"{body}\n\n## Features\n{table}"
     return template.read_text().format(body=body, features=table)

@@ -10,7 +10,8 @@ goals. This module finds them exactly as the released code does (docs/reference.
 2. Every run of ``m`` gives a tuple ``(start_k, cs_k, ce_k, end_k)``: ``start_k`` is the
    previous run's ``ce`` (0 for the first), ``end_k`` the next run's ``cs`` (N for the last).
    Tuples are formed over *all* runs, and only then are runs longer than
-   ``max_interaction_length`` (80 steps in 2D, 100 in 3D) dropped.
+   ``max_interaction_length`` (80 steps in 2D, 100 in 3D: each world's registry entry; ``plato-segment``
+   takes the dataset's world's unless ``--max-interaction-length`` is given) dropped.
 
 The result is written as per-frame columns of a new LeRobotDataset (``features.py`` names
 them): smoothed contact, the interaction a frame belongs to, its phase and the episode-relative
@@ -25,7 +26,7 @@ summary and the CLI are a thin layer at the bottom of the file.
 Usage::
 
     plato-segment --input DIR --output DIR2 [--input-repo-id ID] [--output-repo-id ID2]
-        [--max-interaction-length 80] [--dilate-before 3 --dilate-after 2] [--seed 0]
+        [--max-interaction-length N] [--dilate-before 3 --dilate-after 2] [--seed 0]
         [--false-contact P] [--from-motion --motion-threshold 10]
         [--plot-timeline EPISODE --plot-path timeline.png]
 """
@@ -54,6 +55,7 @@ from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
 from plato_lerobot.datasets.hub import push_dataset, require_hub_token
 from plato_lerobot.datasets.integrity import readable_problem
+from plato_lerobot.envs.registry import DEFAULT_MAX_INTERACTION_LENGTH, WORLDS, max_interaction_length
 
 from plato_lerobot.features import (
     CONTACT,
@@ -76,8 +78,8 @@ from plato_lerobot.features import (
 
 logger = logging.getLogger(__name__)
 
-MAX_INTERACTION_LENGTH_2D = 80
-MAX_INTERACTION_LENGTH_3D = 100
+MAX_INTERACTION_LENGTH_2D = WORLDS["block2d"].max_interaction_length  # 80
+MAX_INTERACTION_LENGTH_3D = WORLDS["block3d_flat"].max_interaction_length  # 100
 FALSE_CONTACT_MAX_LENGTH = 10  # raw steps (1 s): false contacts are short blips
 MOTION_THRESHOLD = 10.0  # Block2D px/s; blocks keep sliding slowly after a push, so not ~0
 VELOCITY_NAMES = ("vx", "vy", "vz")
@@ -662,9 +664,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--max-interaction-length",
         type=int,
-        default=MAX_INTERACTION_LENGTH_2D,
-        help=f"drop smoothed runs longer than this many steps ({MAX_INTERACTION_LENGTH_2D} for 2D worlds, "
-        f"{MAX_INTERACTION_LENGTH_3D} for the 3D ones)",
+        default=None,
+        help="drop smoothed runs longer than this many steps (default: the dataset's world's, from the world "
+        f"registry: {MAX_INTERACTION_LENGTH_2D} for Block2D, {MAX_INTERACTION_LENGTH_3D} for the 3D worlds; "
+        f"{DEFAULT_MAX_INTERACTION_LENGTH} for a dataset of no known world)",
     )
     parser.add_argument("--dilate-before", type=int, default=3, help="m_t looks this many steps back")
     parser.add_argument("--dilate-after", type=int, default=2, help="m_t looks this many steps ahead")
@@ -845,6 +848,8 @@ def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, outpu
         if not len(matches):
             raise SegmentationError(f"--plot-timeline {args.plot_timeline}: no such episode")
         plot_episode = int(matches[0])
+    if args.max_interaction_length is None:  # the dataset's world's default (its robot_type names the world)
+        args.max_interaction_length = max_interaction_length(dataset.meta.robot_type)
     params = SegmentationParams(args.dilate_before, args.dilate_after, args.max_interaction_length)
     rng = np.random.default_rng(args.seed)
 

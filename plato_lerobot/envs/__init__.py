@@ -1,26 +1,16 @@
-"""The worlds. Importing this registers their gymnasium ids (cheap: no physics is imported)."""
+"""The worlds. Importing this registers their gymnasium ids (cheap: no physics is imported).
+
+Every world is one entry of ``plato_lerobot.envs.registry.WORLDS`` (docs/adding_a_world.md).
+"""
 
 import gymnasium as gym
-import numpy as np
-from gymnasium import spaces
 
-from plato_lerobot import features as F
+from plato_lerobot.envs.base import play_observation_space  # noqa: F401  (kept importable from here)
+from plato_lerobot.envs.registry import WORLDS as WORLD_SPECS
 
-# world name (as used by the CLIs and LeRobot env types ``plato_<name>``) -> (gymnasium id, entry point)
-_ENTRY_POINTS = {
-    "block2d": ("plato/Block2D-v0", "plato_lerobot.envs.block2d:Block2DEnv"),
-    "block3d_flat": ("plato/Block3D-Flat-v0", "plato_lerobot.envs.block3d_flat:Block3DFlatEnv"),
-    "block3d_platforms": ("plato/Block3D-Platforms-v0", "plato_lerobot.envs.block3d_platforms:Block3DPlatformsEnv"),
-}
-WORLDS = {world: gym_id for world, (gym_id, _) in _ENTRY_POINTS.items()}
+# world name (as used by the CLIs and LeRobot env types ``plato_<name>``) -> gymnasium id
+WORLDS = {name: spec.gym_id for name, spec in WORLD_SPECS.items()}
 
-for _gym_id, _entry_point in _ENTRY_POINTS.values():
-    if _gym_id not in gym.registry:
-        gym.register(id=_gym_id, entry_point=_entry_point)
-
-
-def play_observation_space(agent_dim: int, object_dim: int) -> spaces.Dict:
-    """The observation every world returns: robot state, object state and a goal object state."""
-    limit = np.float32(np.finfo(np.float32).max)
-    box = lambda n: spaces.Box(-limit, limit, shape=(n,), dtype=np.float32)  # noqa: E731
-    return spaces.Dict({F.ENV_AGENT_POS: box(agent_dim), F.ENV_ENVIRONMENT_STATE: box(object_dim), F.ENV_GOAL: box(object_dim)})
+for _spec in WORLD_SPECS.values():
+    if _spec.gym_id not in gym.registry:
+        gym.register(id=_spec.gym_id, entry_point=_spec.entry_point)

@@ -2,69 +2,29 @@
 
 from __future__ import annotations
 
-import atexit
-import gc
-import weakref
 from dataclasses import dataclass
 
-import gymnasium as gym
 import numpy as np
 import pymunk
 from gymnasium import spaces
 
 from plato_lerobot import features as F
-from plato_lerobot.envs import play_observation_space
-from plato_lerobot.play import block2d_primitives as primitives
+from plato_lerobot.envs.base import PlayWorldEnv, Task
+from plato_lerobot.envs.block2d_constants import *  # noqa: F403  (the world's constants, importable from here too)
+from plato_lerobot.envs.block2d_constants import (
+    ANGLE_TOLERANCE, BLOCK_COLLISION_TYPE, BLOCK_CORNER_RADIUS, BLOCK_FRICTION, BLOCK_MASS_RANGE, BLOCK_MAX_SPEED,
+    BLOCK_SIZE_RANGE, DAMPING, EGO_COLLISION_TYPE, EGO_FRICTION, EGO_SIZE, EXTRA_EVAL_STEPS, GOAL_ATTEMPTS,
+    GRAB_THRESHOLD, GRAVITY, KP, LEDGES, MAX_SPEED, MAX_START_ANGLE, POSITION_TOLERANCE, RECOIL_IMPULSE,
+    RELEASED_BLOCK_MASS, SETTLE_STEPS, START_CELLS, SUBSTEP, SUBSTEPS, TETHER_MAX_FORCE, TETHER_REACH, WALL_FRICTION,
+    WALL_RADIUS, WORLD_SIZE, box_corners, wrap_angle,
+)
+from plato_lerobot.envs.registry import WORLDS
 
-# --- World constants (docs/reference.md, 'Block2D world') --------------------------------
-WORLD_SIZE = 400.0  # px, square box
-GRAVITY = (0.0, -100.0)  # px/s^2
-DAMPING = 0.75  # fraction of velocity kept per second
-DT = 0.1  # s, one env step (10 Hz)
-SUBSTEP = 1.0 / 250.0  # s, pymunk step
-SUBSTEPS = round(DT / SUBSTEP)
-WALL_RADIUS = 3.0
-WALL_FRICTION = 0.4
-LEDGES = (((0.0, 250.0), (100.0, 250.0)), ((300.0, 150.0), (400.0, 150.0)), ((200.0, 300.0), (300.0, 300.0)))
-EGO_SIZE = 40.0
-EGO_FRICTION = 0.2
-BLOCK_FRICTION = 0.2
-BLOCK_CORNER_RADIUS = 3.0
-BLOCK_SIZE_RANGE = ((30.0, 30.0), (60.0, 80.0))  # (w, h) lower, upper
-BLOCK_MASS_RANGE = (5.0, 15.0)  # randomised as the paper states; documented choice around the code's 10
-RELEASED_BLOCK_MASS = 10.0
-BLOCK_MAX_SPEED = 100.0  # px/s, the released code clips dynamic bodies every physics update
-SETTLE_STEPS = 30  # env steps of settling at reset
-MAX_START_ANGLE = np.pi / 10
-# Start cells: 6 x 2 grid of 50 px cells near the bottom, centre = cell * 50 + (20, 40).
-START_CELLS = [(i, j) for i in range(6) for j in range(2)]
-# Control (docs/reference.md, 'Waypoint actions and the P-law').
-KP = np.array([1.5, 5.0])
-MAX_SPEED = 150.0  # px/s per axis
-GRAB_THRESHOLD = 0.25
-TETHER_REACH = 1.5  # x max(ego size, block size)
-TETHER_MAX_FORCE = 10_000.0
-RECOIL_IMPULSE = 50_000.0  # "too much force" guard on the ego
-EGO_COLLISION_TYPE, BLOCK_COLLISION_TYPE = 1, 2
-# Evaluation (docs/reference.md, 'Evaluation').
-POSITION_TOLERANCE = 15.0  # px
-ANGLE_TOLERANCE = np.deg2rad(15.0)
-EXTRA_EVAL_STEPS = 50
-GOAL_ATTEMPTS = 200
-
-AGENT_POS_NAMES = ["x", "y", "vx", "vy", "grab"]
-ENVIRONMENT_STATE_NAMES = ["x", "y", "vx", "vy", "angle", "angular_velocity", "width", "height"]
-ACTION_NAMES = ["target_x", "target_y", "grab"]
+_SPEC = WORLDS["block2d"]
+AGENT_POS_NAMES = list(_SPEC.agent_pos_names)
+ENVIRONMENT_STATE_NAMES = list(_SPEC.environment_state_names)
+ACTION_NAMES = list(_SPEC.action_names)
 VELOCITY_ACTION_NAMES = ["vx", "vy", "grab"]
-
-
-@dataclass(frozen=True)
-class Task:
-    """An evaluation task: the goal is made by one primitive named in ``primitive_names``."""
-
-    primitive_names: tuple[str, ...]
-    criterion: str  # "position" (15 px) or "angle" (15 degrees)
-    description: str  # natural-language goal, LeRobot's `task_description`
 
 
 TASKS = {
@@ -88,26 +48,22 @@ class StartState:
     block_mass: float
 
 
-def wrap_angle(angle):
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
+def position_error(object_state: np.ndarray, goal: np.ndarray) -> float:
+    return np.linalg.norm(object_state[0:2] - goal[0:2])
 
 
-def rotated_box_bounds(pos, size, angle) -> np.ndarray:
-    """Axis-aligned (left, right, bottom, top) bounds of a box of ``size`` rotated by ``angle``."""
-    c, s = abs(np.cos(angle)), abs(np.sin(angle))
-    half_w = (size[0] * c + size[1] * s) / 2
-    half_h = (size[0] * s + size[1] * c) / 2
-    return np.array([pos[0] - half_w, pos[0] + half_w, pos[1] - half_h, pos[1] + half_h], dtype=np.float64)
+def angle_error(object_state: np.ndarray, goal: np.ndarray) -> float:
+    return abs(wrap_angle(object_state[4] - goal[4]))
 
 
 def is_success(task: Task, object_state: np.ndarray, goal: np.ndarray) -> bool:
     """Block centre within 15 px of the goal's, or block angle within 15 degrees."""
     if task.criterion == "position":
-        return bool(np.linalg.norm(object_state[0:2] - goal[0:2]) < POSITION_TOLERANCE)
-    return bool(abs(wrap_angle(object_state[4] - goal[4])) < ANGLE_TOLERANCE)
+        return bool(position_error(object_state, goal) < POSITION_TOLERANCE)
+    return bool(angle_error(object_state, goal) < ANGLE_TOLERANCE)
 
 
-class Block2DEnv(gym.Env):
+class Block2DEnv(PlayWorldEnv):
     """A square 2D world with ledges, one block and a kinematic ego that can tether the block.
 
     ## Description
@@ -160,9 +116,11 @@ class Block2DEnv(gym.Env):
     - ``render_mode``: "rgb_array" or "human"; ``render_size``: side of the rendered image.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": F.FPS}
+    WORLD_NAME = "block2d"
     TASKS = TASKS
     AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES = AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES
+    POSITION_TOLERANCE, ANGLE_TOLERANCE = POSITION_TOLERANCE, ANGLE_TOLERANCE
+    EXTRA_EVAL_STEPS, GOAL_ATTEMPTS = EXTRA_EVAL_STEPS, GOAL_ATTEMPTS
 
     def __init__(
         self,
@@ -176,16 +134,9 @@ class Block2DEnv(gym.Env):
             raise ValueError(f"Unknown Block2D task {task!r}; choose one of {sorted(TASKS)} or None for free play.")
         if control not in ("waypoint", "velocity"):
             raise ValueError(f"control must be 'waypoint' or 'velocity', got {control!r}.")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}.")
-        self.task = task  # LeRobot reads `task` / `task_description` from the env
-        self.task_spec = TASKS[task] if task else None
+        self._check_render_mode(render_mode)
         self.control = control
         self.fixed_mass = fixed_mass
-        self.render_mode = render_mode
-        self.render_size = render_size
-
-        self.observation_space = play_observation_space(len(AGENT_POS_NAMES), len(ENVIRONMENT_STATE_NAMES))
         if control == "waypoint":
             self.action_space = spaces.Box(
                 np.array([0, 0, 0], np.float32), np.array([WORLD_SIZE, WORLD_SIZE, 1], np.float32), dtype=np.float32
@@ -196,16 +147,13 @@ class Block2DEnv(gym.Env):
                 np.array([MAX_SPEED, MAX_SPEED, 1], np.float32),
                 dtype=np.float32,
             )
-        self.goal = np.zeros(len(ENVIRONMENT_STATE_NAMES), np.float32)
-        self.goal_demo = np.zeros((0, 3), np.float32)
-        self.max_steps: int | None = None
         self.space: pymunk.Space | None = None
         self._window = None
-        _LIVE_ENVS.add(self)
+        super().__init__(task, render_mode, render_size)
 
-    @property
-    def task_description(self) -> str:
-        return self.task_spec.description if self.task_spec else "Free play."
+    @classmethod
+    def display_name(cls) -> str:
+        return "Block2D"
 
     # --- Physics setup -------------------------------------------------------------------
     def _build_world(self, start: StartState) -> None:
@@ -249,13 +197,9 @@ class Block2DEnv(gym.Env):
         mass = RELEASED_BLOCK_MASS if self.fixed_mass else float(self.np_random.uniform(*BLOCK_MASS_RANGE))
         return StartState(tuple(ego), tuple(block), tuple(float(x) for x in size), mass)
 
-    def _draw_valid_start(self) -> StartState:
-        """Draw starts until the settled block is upright enough and everything is inside."""
-        while True:
-            start = self._draw_start()
-            self._build_world(start)
-            if abs(self.block.angle) <= MAX_START_ANGLE and not self._escaped():
-                return start
+    def _start_is_valid(self) -> bool:
+        """The settled block is upright enough and everything is inside."""
+        return abs(self.block.angle) <= MAX_START_ANGLE and not self._escaped()
 
     # --- Stepping --------------------------------------------------------------------------
     def _simulate(self, velocity: np.ndarray) -> None:
@@ -326,14 +270,8 @@ class Block2DEnv(gym.Env):
             return np.clip(velocity, -MAX_SPEED, MAX_SPEED), bool(action[2] > GRAB_THRESHOLD)
         return np.clip(action[0:2], -MAX_SPEED, MAX_SPEED), bool(action[2] > 0)
 
-    def _check_action(self, action) -> np.ndarray:
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != self.action_space.shape:
-            names = ACTION_NAMES if self.control == "waypoint" else VELOCITY_ACTION_NAMES
-            raise ValueError(f"Block2D expects an action of shape (3,) = {names}, got shape {action.shape}.")
-        if not np.all(np.isfinite(action)):
-            raise ValueError(f"Block2D action contains NaN or inf: {action}. Check the policy's output.")
-        return action
+    def action_names(self) -> list[str]:
+        return ACTION_NAMES if self.control == "waypoint" else VELOCITY_ACTION_NAMES
 
     # --- Observation, contact, success -----------------------------------------------------
     def agent_state(self) -> np.ndarray:
@@ -347,90 +285,35 @@ class Block2DEnv(gym.Env):
             np.float32,
         )
 
-    def _get_obs(self) -> dict[str, np.ndarray]:
-        return {F.ENV_AGENT_POS: self.agent_state(), F.ENV_ENVIRONMENT_STATE: self.object_state(), F.ENV_GOAL: self.goal.copy()}
-
     def in_contact(self) -> bool:
         """Raw interaction bit: the ego touches the block or holds it by the tether."""
         return self.tether is not None or bool(self.ego_shape.shapes_collide(self.block_shape).points)
 
-    def _escaped(self, obs: dict[str, np.ndarray] | None = None) -> bool:
-        """Physics blow-up: NaN/inf state or a body more than 10 px outside the box."""
-        obs = obs or self._get_obs()
+    def _outside(self, obs: dict[str, np.ndarray]) -> bool:
+        """Blow-up (besides NaN/inf, see the base): a body more than 10 px outside the box."""
         state = np.concatenate([obs[F.ENV_AGENT_POS], obs[F.ENV_ENVIRONMENT_STATE]])
-        if not np.all(np.isfinite(state)):
-            return True
         positions = state[[0, 1, 5, 6]]
         return bool(np.any(positions < -10.0) or np.any(positions > WORLD_SIZE + 10.0))
 
-    def _get_info(self) -> dict:
-        success = self.task_spec is not None and is_success(self.task_spec, self.object_state(), self.goal)
-        return {F.INFO_CONTACT: self.in_contact(), F.INFO_IS_SUCCESS: success, F.INFO_BLOWUP: False}
+    def position_error(self, object_state: np.ndarray, goal: np.ndarray) -> float:
+        return position_error(object_state, goal)
 
-    # --- Goal generation (task mode) ---------------------------------------------------------
-    def _make_task_episode(self) -> None:
-        """Draw a start, make the goal with one scripted primitive, and restore the start."""
-        for _ in range(GOAL_ATTEMPTS):
-            start = self._draw_valid_start()
-            scene = primitives.Scene.from_obs(self._get_obs())
-            choices = [c for c in primitives.feasible_choices(scene) if c.name in self.task_spec.primitive_names]
-            if not choices:
-                continue
-            choice = choices[self.np_random.integers(len(choices))]
-            demo = self._run_primitive(primitives.make_primitive(scene, choice, self.np_random, single=True))
-            if self._escaped():
-                continue
-            goal = self.object_state()
-            self._build_world(start)
-            if not is_success(self.task_spec, self.object_state(), goal):
-                self.goal, self.goal_demo = goal, demo
-                self.max_steps = len(demo) + EXTRA_EVAL_STEPS
-                return
-        raise RuntimeError(f"Could not make a non-trivial {self.task!r} goal in {GOAL_ATTEMPTS} starts.")
+    def angle_error(self, object_state: np.ndarray, goal: np.ndarray) -> float:
+        return angle_error(object_state, goal)
 
-    def _run_primitive(self, primitive: primitives.Primitive) -> np.ndarray:
-        actions = []
-        while (action := primitive.act(primitives.Scene.from_obs(self._get_obs()))) is not None:
-            actions.append(action)
-            self._advance(action)
-        return np.array(actions, np.float32).reshape(-1, 3)
-
-    # --- gymnasium API -----------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        self.steps = 0
-        if self.task_spec is None:
-            self._draw_valid_start()
-            self.goal = np.zeros(len(ENVIRONMENT_STATE_NAMES), np.float32)
-            self.goal_demo, self.max_steps = np.zeros((0, 3), np.float32), None
-        else:
-            self._make_task_episode()
-        if self.render_mode == "human":
-            self.render()
-        return self._get_obs(), self._get_info()
-
-    def _advance(self, action: np.ndarray) -> None:
+    def _apply_action(self, action: np.ndarray) -> None:
         velocity, grab = self._action_to_command(action)
         self._apply_grab(grab)
         self._simulate(velocity)
 
-    def step(self, action):
-        if self.space is None:
-            raise RuntimeError("Call reset() before step().")
-        self._advance(self._check_action(action))
-        self.steps += 1
-        obs = self._get_obs()
-        blowup = self._escaped(obs)
-        if blowup:
-            obs = {k: np.nan_to_num(v, posinf=0.0, neginf=0.0) for k, v in obs.items()}
-        success = not blowup and self.task_spec is not None and is_success(self.task_spec, obs[F.ENV_ENVIRONMENT_STATE], self.goal)
-        info = {F.INFO_CONTACT: self.in_contact(), F.INFO_IS_SUCCESS: success, F.INFO_BLOWUP: blowup}
-        truncated = blowup or (self.max_steps is not None and self.steps >= self.max_steps)
-        if self.render_mode == "human":
-            self.render()
-        return obs, 0.0, success, truncated, info
+    def _is_built(self) -> bool:
+        return self.space is not None
 
     # --- Rendering ---------------------------------------------------------------------------
+    def _show_frame(self) -> None:
+        if self.render_mode == "human":
+            self.render()
+
     def render(self):
         """The world as an RGB image (``rgb_array``) or shown in a window (``human``).
 
@@ -459,10 +342,10 @@ class Block2DEnv(gym.Env):
         if self.space is None:  # not reset yet, or closed: the empty world
             return np.asarray(image)
         if self.task_spec is not None:
-            goal_corners = _box_corners(self.goal[0:2], self.block_size, self.goal[4])
+            goal_corners = box_corners(self.goal[0:2], self.block_size, self.goal[4])
             draw.polygon([flip(c) for c in goal_corners], outline=(40, 160, 40), width=width)
-        draw.polygon([flip(c) for c in _box_corners(self.block.position, self.block_size, self.block.angle)], fill=(70, 110, 200))
-        draw.polygon([flip(c) for c in _box_corners(self.ego.position, (EGO_SIZE, EGO_SIZE), 0.0)], fill=(210, 50, 50))
+        draw.polygon([flip(c) for c in box_corners(self.block.position, self.block_size, self.block.angle)], fill=(70, 110, 200))
+        draw.polygon([flip(c) for c in box_corners(self.ego.position, (EGO_SIZE, EGO_SIZE), 0.0)], fill=(210, 50, 50))
         if self.tether is not None:
             draw.line([flip(self.ego.position), flip(self.block.position)], fill=(20, 20, 20), width=width)
         return np.asarray(image)
@@ -488,21 +371,3 @@ class Block2DEnv(gym.Env):
 
     def _release_world(self) -> None:
         self.space = self.ego = self.ego_shape = self.block = self.block_shape = self.tether = None
-
-
-_LIVE_ENVS: weakref.WeakSet[Block2DEnv] = weakref.WeakSet()
-
-
-@atexit.register
-def _release_worlds_before_shutdown() -> None:
-    """Free pymunk spaces while pymunk is still importable (its ffi finalisers fail at shutdown)."""
-    for env in list(_LIVE_ENVS):
-        env._release_world()
-    gc.collect()
-
-
-def _box_corners(pos, size, angle) -> np.ndarray:
-    half = np.asarray(size, dtype=float) / 2
-    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * half
-    c, s = np.cos(angle), np.sin(angle)
-    return corners @ np.array([[c, s], [-s, c]]) + np.asarray(pos, dtype=float)

@@ -20,14 +20,17 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
 from plato_lerobot import features as F
+from plato_lerobot.envs.registry import WORLDS
 
 
-def _features(agent_dim: int, object_dim: int, action_dim: int) -> dict[str, PolicyFeature]:
+def _features(world: str) -> dict[str, PolicyFeature]:
+    """The policy features of ``world``, their widths counted from its registry entry's feature names."""
+    spec = WORLDS[world]
     return {
-        F.ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(action_dim,)),
-        F.ENV_AGENT_POS: PolicyFeature(type=FeatureType.STATE, shape=(agent_dim,)),
-        F.ENV_ENVIRONMENT_STATE: PolicyFeature(type=FeatureType.ENV, shape=(object_dim,)),
-        F.ENV_GOAL: PolicyFeature(type=FeatureType.STATE, shape=(object_dim,)),
+        F.ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(spec.action_dim,)),
+        F.ENV_AGENT_POS: PolicyFeature(type=FeatureType.STATE, shape=(spec.agent_dim,)),
+        F.ENV_ENVIRONMENT_STATE: PolicyFeature(type=FeatureType.ENV, shape=(spec.object_dim,)),
+        F.ENV_GOAL: PolicyFeature(type=FeatureType.STATE, shape=(spec.object_dim,)),
     }
 
 
@@ -42,10 +45,16 @@ class PlatoEnvConfig(EnvConfig):
     episode_length: int = 200  # upper bound only: a task episode ends at its goal demo's length + 50
     render_size: int = 200
 
+    world = ""  # registry name (a class attribute, not a config field)
+
     @property
     def world_module(self) -> str:
         """Module that defines the world's ``TASKS`` (imported lazily: plugin import stays light)."""
-        raise NotImplementedError
+        return WORLDS[self.world].benchmark_tasks
+
+    @property
+    def gym_id(self) -> str:
+        return WORLDS[self.world].gym_id
 
     @property
     def package_name(self) -> str:
@@ -90,24 +99,17 @@ class PlatoEnvConfig(EnvConfig):
         return envs
 
 
-@EnvConfig.register_subclass("plato_block2d")
+@EnvConfig.register_subclass(WORLDS["block2d"].env_type)
 @dataclass
 class Block2DEnvConfig(PlatoEnvConfig):
     """Block2D (``plato/Block2D-v0``). ``task``: one of ``block2d.TASKS``, a comma-separated list, or ``all``."""
 
-    task: str | None = "push_left"
+    world = "block2d"
+    task: str | None = WORLDS["block2d"].default_task
     fps: int = F.FPS
     fixed_mass: bool = False
-    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(5, 8, 3))
+    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features("block2d"))
     features_map: dict[str, str] = field(default_factory=_features_map)
-
-    @property
-    def world_module(self) -> str:
-        return "plato_lerobot.envs.block2d"
-
-    @property
-    def gym_id(self) -> str:
-        return "plato/Block2D-v0"
 
     def world_kwargs(self) -> dict:
         return {"fixed_mass": self.fixed_mass}
@@ -119,40 +121,35 @@ class Block3DEnvConfig(PlatoEnvConfig):
 
     fps: int = F.FPS
     fixed_mass: bool = False
-    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features(15, 15, 7))
+    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features("block3d_flat"))
     features_map: dict[str, str] = field(default_factory=_features_map)
 
     def world_kwargs(self) -> dict:
         return {"fixed_mass": self.fixed_mass}
 
 
-@EnvConfig.register_subclass("plato_block3d_flat")
+@EnvConfig.register_subclass(WORLDS["block3d_flat"].env_type)
 @dataclass
 class Block3DFlatEnvConfig(Block3DEnvConfig):
     """Block3D-Flat (``plato/Block3D-Flat-v0``). ``task``: one of ``block3d_flat.TASKS``, a comma-separated list, or ``all``."""
 
-    task: str | None = "push_left"
-
-    @property
-    def world_module(self) -> str:
-        return "plato_lerobot.envs.block3d_flat"
-
-    @property
-    def gym_id(self) -> str:
-        return "plato/Block3D-Flat-v0"
+    world = "block3d_flat"
+    task: str | None = WORLDS["block3d_flat"].default_task
 
 
-@EnvConfig.register_subclass("plato_block3d_platforms")
+@EnvConfig.register_subclass(WORLDS["block3d_platforms"].env_type)
 @dataclass
 class Block3DPlatformsEnvConfig(Block3DEnvConfig):
     """Block3D-Platforms (``plato/Block3D-Platforms-v0``). ``task``: one of ``block3d_platforms.TASKS``, a list, or ``all``."""
 
-    task: str | None = "lift_forward"
+    world = "block3d_platforms"
+    task: str | None = WORLDS["block3d_platforms"].default_task
 
-    @property
-    def world_module(self) -> str:
-        return "plato_lerobot.envs.block3d_platforms"
 
-    @property
-    def gym_id(self) -> str:
-        return "plato/Block3D-Platforms-v0"
+def env_config_class(world: str) -> type[PlatoEnvConfig]:
+    """The LeRobot env config class of ``world`` (its registry entry's ``env_config``)."""
+    return globals()[WORLDS[world].env_config]
+
+
+for _name, _spec in WORLDS.items():  # every registered world has its env type here
+    assert env_config_class(_name).world == _name and EnvConfig.get_choice_class(_spec.env_type) is env_config_class(_name), _name

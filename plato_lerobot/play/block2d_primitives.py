@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from plato_lerobot.envs import block2d as world
+from plato_lerobot.envs import block2d_constants as world
 from plato_lerobot.play.primitive import Primitive, Waypoints
 
 # Kinds of primitive (the ``kind`` of a Choice).

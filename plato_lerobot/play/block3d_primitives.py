@@ -23,7 +23,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from plato_lerobot.envs import panda_tabletop as world
+from plato_lerobot.envs.panda.geometry import euler_to_quat, quat_angle
+from plato_lerobot.envs.panda.robot import GRIPPER_CLOSED, ROBOT_BASE
+from plato_lerobot.envs.panda.scene import DT, PLATFORM_TOP_Z, PLATFORM_WIDTH, SURFACE_BOUNDS, SURFACE_CENTER, TABLE_TOP_Z, WALL_THICKNESS
 from plato_lerobot.play.primitive import Primitive, Waypoints
 
 PUSH, TOP_ROTATE, LIFT = "push", "top_rotate", "lift"
@@ -78,7 +80,7 @@ class Scene:
     def rotation(self) -> np.ndarray:
         import pybullet
 
-        return np.array(pybullet.getMatrixFromQuaternion(world.euler_to_quat(self.obj_euler))).reshape(3, 3)
+        return np.array(pybullet.getMatrixFromQuaternion(euler_to_quat(self.obj_euler))).reshape(3, 3)
 
     @property
     def extent(self) -> np.ndarray:
@@ -95,7 +97,7 @@ class Scene:
 
     @property
     def on_platform(self) -> bool:
-        return self.PLATFORMS and self.bottom > world.TABLE_TOP_Z + 0.02
+        return self.PLATFORMS and self.bottom > TABLE_TOP_Z + 0.02
 
 
 @dataclass(frozen=True)
@@ -115,10 +117,10 @@ class Choice:
 
 def obstacles(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     """Low and high xy limits the object can slide to: the walls, and the platforms for floor objects."""
-    low = world.SURFACE_CENTER[:2] - world.SURFACE_BOUNDS / 2 + world.WALL_THICKNESS / 2
-    high = world.SURFACE_CENTER[:2] + world.SURFACE_BOUNDS / 2 - world.WALL_THICKNESS / 2
+    low = SURFACE_CENTER[:2] - SURFACE_BOUNDS / 2 + WALL_THICKNESS / 2
+    high = SURFACE_CENTER[:2] + SURFACE_BOUNDS / 2 - WALL_THICKNESS / 2
     if scene.PLATFORMS and not scene.on_platform:
-        low, high = low + world.PLATFORM_WIDTH, high - world.PLATFORM_WIDTH
+        low, high = low + PLATFORM_WIDTH, high - PLATFORM_WIDTH
     return low, high
 
 
@@ -140,7 +142,7 @@ def reach_yaw(ray_angle: float, yaw: float) -> float:
 
 
 def base_ray(scene: Scene) -> float:
-    return float(np.arctan2(scene.obj_pos[1] - world.ROBOT_BASE[1], scene.obj_pos[0] - world.ROBOT_BASE[0]))
+    return float(np.arctan2(scene.obj_pos[1] - ROBOT_BASE[1], scene.obj_pos[0] - ROBOT_BASE[0]))
 
 
 def grasp_yaws(scene: Scene) -> list[float]:
@@ -158,9 +160,9 @@ def grasp_yaws(scene: Scene) -> list[float]:
 def nearest_platform_point(scene: Scene, direction: str) -> np.ndarray:
     """The object's position projected onto the centre-line of the platform in ``direction``."""
     d = np.array(DIRECTIONS[direction])
-    centre, half = world.SURFACE_CENTER[:2], world.SURFACE_BOUNDS / 2
-    inner = half - world.WALL_THICKNESS / 2 - world.PLATFORM_WIDTH / 2  # platform centre-lines
-    margin = world.PLATFORM_WIDTH + 0.03
+    centre, half = SURFACE_CENTER[:2], SURFACE_BOUNDS / 2
+    inner = half - WALL_THICKNESS / 2 - PLATFORM_WIDTH / 2  # platform centre-lines
+    margin = PLATFORM_WIDTH + 0.03
     point = np.clip(scene.obj_pos[:2], centre - half + margin, centre + half - margin)
     axis = 0 if d[0] != 0 else 1
     point[axis] = centre[axis] + d[axis] * inner[axis]
@@ -185,7 +187,7 @@ def is_upright(scene: Scene) -> bool:
 
 def feasible_choices(scene: Scene) -> list[Choice]:
     choices = []
-    if scene.bottom < world.TABLE_TOP_Z - 0.01:
+    if scene.bottom < TABLE_TOP_Z - 0.01:
         return choices
     for direction in DIRECTIONS:
         if free_distance(scene, direction) > MIN_FREE_DISTANCE:
@@ -194,7 +196,7 @@ def feasible_choices(scene: Scene) -> list[Choice]:
         return choices
     if scene.PLATFORMS:
         if scene.on_platform:
-            choices.append(Choice(LIFT, direction_name(world.SURFACE_CENTER[:2] - scene.obj_pos[:2])))
+            choices.append(Choice(LIFT, direction_name(SURFACE_CENTER[:2] - scene.obj_pos[:2])))
         else:
             choices += [Choice(LIFT, direction) for direction in DIRECTIONS]
     else:
@@ -210,7 +212,7 @@ def waypoint(position, yaw: float, gripper: float) -> np.ndarray:
 
 
 def reached(scene: Scene, position, yaw: float, tolerance: float) -> bool:
-    error = world.quat_angle(world.euler_to_quat(scene.ee_euler), world.euler_to_quat([np.pi, 0.0, yaw]))
+    error = quat_angle(euler_to_quat(scene.ee_euler), euler_to_quat([np.pi, 0.0, yaw]))
     return np.linalg.norm(np.asarray(position) - scene.ee_pos) < tolerance and error < ANGLE_TOLERANCE
 
 
@@ -250,8 +252,8 @@ def release_and_retreat(scene: Scene, yaw: float, retreat_dir: np.ndarray | None
 
 def close_gripper(scene: Scene, position, yaw: float) -> Generator[np.ndarray, Scene, Scene]:
     """Close to 255 over at most 20 steps or until both finger pads touch, then one more step."""
-    scene = yield from hold(scene, position, yaw, world.GRIPPER_CLOSED, CLOSE_STEPS, stop=lambda s: all(s.finger_contacts))
-    return (yield from hold(scene, position, yaw, world.GRIPPER_CLOSED, 2))
+    scene = yield from hold(scene, position, yaw, GRIPPER_CLOSED, CLOSE_STEPS, stop=lambda s: all(s.finger_contacts))
+    return (yield from hold(scene, position, yaw, GRIPPER_CLOSED, 2))
 
 
 def push(scene: Scene, choice: Choice, rng, retreat_distance: float) -> Waypoints:
@@ -261,7 +263,7 @@ def push(scene: Scene, choice: Choice, rng, retreat_distance: float) -> Waypoint
     start = scene.obj_pos - d * 1.3 * scene.extent[axis]
     start[2] = scene.bottom + PUSH_EE_HEIGHT
     scene = yield from approach(scene, start, yaw, PUSH_GRIPPER, rng)
-    distance = rng.uniform(*MOTION_SPEED) * rng.integers(*MOTION_STEPS) * world.DT
+    distance = rng.uniform(*MOTION_SPEED) * rng.integers(*MOTION_STEPS) * DT
     target = scene.ee_pos + d * distance
     target[2] = start[2]
     touching = lambda s: free_distance(s, choice.direction) < WALL_CONTACT  # noqa: E731
@@ -284,9 +286,9 @@ def grasp(scene: Scene, rng) -> Generator[np.ndarray, Scene, tuple[Scene, np.nda
 def top_rotate(scene: Scene, choice: Choice, rng, retreat_distance: float) -> Waypoints:
     scene, position, yaw = yield from grasp(scene, rng)
     omega = 7.5 * rng.uniform(*MOTION_SPEED) * (1.0 if choice.direction == "pos" else -1.0)
-    angle = omega * rng.integers(*MOTION_STEPS) * world.DT
+    angle = omega * rng.integers(*MOTION_STEPS) * DT
     final = float(np.clip(yaw + angle, -np.pi / 2 - YAW_REACH, -np.pi / 2 + YAW_REACH))
-    scene = yield from go(scene, position, final, world.GRIPPER_CLOSED, POSITION_TOLERANCE, ROTATE_CAP)
+    scene = yield from go(scene, position, final, GRIPPER_CLOSED, POSITION_TOLERANCE, ROTATE_CAP)
     retreat = np.array([rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), 1.0])
     yield from release_and_retreat(scene, final, retreat, retreat_distance)
 
@@ -294,18 +296,18 @@ def top_rotate(scene: Scene, choice: Choice, rng, retreat_distance: float) -> Wa
 def lift(scene: Scene, choice: Choice, rng, retreat_distance: float) -> Waypoints:
     start_obj = scene.obj_pos.copy()
     if scene.on_platform:
-        destination = world.SURFACE_CENTER[:2] + rng.uniform(-0.3, 0.3, size=2) * world.SURFACE_BOUNDS / 2
-        support = world.TABLE_TOP_Z
+        destination = SURFACE_CENTER[:2] + rng.uniform(-0.3, 0.3, size=2) * SURFACE_BOUNDS / 2
+        support = TABLE_TOP_Z
     else:
         destination = nearest_platform_point(scene, choice.direction)
-        support = world.PLATFORM_TOP_Z
+        support = PLATFORM_TOP_Z
     height = scene.extent[2]
     drop = np.array([*destination, support + height / 2 + rng.uniform(0.005, 0.015) + 0.025])
-    via = np.array([*(start_obj[:2] + destination) / 2, world.PLATFORM_TOP_Z + height / 2 + rng.uniform(0.05, 0.1) + 0.1])
+    via = np.array([*(start_obj[:2] + destination) / 2, PLATFORM_TOP_Z + height / 2 + rng.uniform(0.05, 0.1) + 0.1])
     scene, position, yaw = yield from grasp(scene, rng)
     offset = position - start_obj  # ee relative to the object while held
-    scene = yield from go(scene, via + offset, yaw, world.GRIPPER_CLOSED, LIFT_TOLERANCE, MOVE_CAP)
-    scene = yield from go(scene, drop + offset, yaw, world.GRIPPER_CLOSED, LIFT_TOLERANCE, MOVE_CAP)
+    scene = yield from go(scene, via + offset, yaw, GRIPPER_CLOSED, LIFT_TOLERANCE, MOVE_CAP)
+    scene = yield from go(scene, drop + offset, yaw, GRIPPER_CLOSED, LIFT_TOLERANCE, MOVE_CAP)
     away = rng.uniform(-np.deg2rad(75), np.deg2rad(75))
     back = start_obj[:2] - destination
     back = back / max(np.linalg.norm(back), 1e-9)
@@ -319,7 +321,7 @@ def make_primitive(scene: Scene, choice: Choice, rng: np.random.Generator, singl
 
     ``single=True`` is the evaluation goal generator's ``--single_policy`` mode: no retreat.
     """
-    retreat_distance = 0.0 if single else RETREAT_SPEED * int(rng.integers(*RETREAT_STEPS)) * world.DT
+    retreat_distance = 0.0 if single else RETREAT_SPEED * int(rng.integers(*RETREAT_STEPS)) * DT
     if choice.kind == PUSH:
         steps = push(scene, choice, rng, retreat_distance)
     elif choice.kind == TOP_ROTATE:

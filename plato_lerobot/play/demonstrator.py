@@ -10,29 +10,15 @@ so the recorder writes both the same way.
 
 from __future__ import annotations
 
-import importlib
-from types import ModuleType, SimpleNamespace
-
 import numpy as np
 
-# world name -> (module, attribute or None) of its primitive library: anything with Scene,
-# feasible_choices and make_primitive. Imported on first use: the 3D libraries import pybullet,
+from plato_lerobot.envs.registry import WORLDS, primitive_library  # noqa: F401  (primitive_library: importable from here)
+
+# Each world's primitive library (anything with Scene, feasible_choices and make_primitive) is
+# its registry entry's ``primitives``, imported on first use: the 3D libraries import pybullet,
 # which Block2D play must not pay for (nor print its build banner).
-PRIMITIVE_LIBRARIES: dict[str, tuple[str, str | None]] = {
-    "block2d": ("plato_lerobot.play.block2d_primitives", None),
-    "block3d_flat": ("plato_lerobot.play.block3d_primitives", "flat"),  # a namespace with the same three names
-    "block3d_platforms": ("plato_lerobot.play.block3d_primitives", "platforms"),
-}
+PRIMITIVE_LIBRARIES: dict[str, str] = {name: spec.primitives for name, spec in WORLDS.items()}
 CHAIN_LENGTH = (3, 6)  # randint range: 3-5 primitives per episode
-
-
-def primitive_library(world: str) -> ModuleType | SimpleNamespace:
-    """The scripted primitives of ``world``, importing only that world's library."""
-    if world not in PRIMITIVE_LIBRARIES:
-        raise ValueError(f"No scripted primitives for world {world!r}; known: {sorted(PRIMITIVE_LIBRARIES)}.")
-    module, attribute = PRIMITIVE_LIBRARIES[world]
-    library = importlib.import_module(module)
-    return getattr(library, attribute) if attribute else library
 
 
 class ScriptedPlay:
@@ -46,8 +32,8 @@ class ScriptedPlay:
         action_labels: str | None = None,
     ):
         """``action_labels``: Block2D only, ``phase`` (default) or ``carrot`` (see block2d_primitives)."""
-        if world not in PRIMITIVE_LIBRARIES:
-            raise ValueError(f"No scripted primitives for world {world!r}; known: {sorted(PRIMITIVE_LIBRARIES)}.")
+        if world not in WORLDS:
+            raise ValueError(f"No scripted primitives for world {world!r}; known: {sorted(WORLDS)}.")
         if action_labels is not None and world != "block2d":
             raise ValueError(f"action_labels is a Block2D option; {world!r} always records phase targets.")
         self.library = primitive_library(world)

@@ -10,151 +10,25 @@ the recorder writes human play exactly like scripted play. Held keys give a velo
 filtered 50/50 with the previous command as in the released teleop, and it is emitted as the
 waypoint whose P-law velocity is that command, so datasets always hold waypoint actions.
 
-Key state comes from pygame *events* rather than ``pygame.key.get_pressed`` so that the same
-code runs headless under SDL's dummy video driver, where tests post the key events.
+The players live in ``keyboard2d.py`` and ``keyboard3d.py`` on the shared base of
+``keyboard_player.py``; each world's registry entry names its player.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 
-import numpy as np
-
-from plato_lerobot.envs import block2d as world
-
-TELEOP_SPEED = 120.0  # px/s
-COMMAND_SMOOTHING = 0.5
-WINDOWLESS_DRIVERS = ("offscreen", "dummy")  # SDL video drivers that show nothing and get no keys
-NO_DISPLAY_FIX = (
-    "run it in a desktop session or over `ssh -X`, or set SDL_VIDEODRIVER=dummy for a headless run "
-    "(it gets no key presses: every frame is idle)."
+from plato_lerobot.envs.registry import WORLDS, load, world
+from plato_lerobot.play.keyboard2d import TELEOP_SPEED, KeyboardPlay  # noqa: F401  (importable from here)
+from plato_lerobot.play.keyboard_player import (  # noqa: F401  (importable from here)
+    COMMAND_SMOOTHING, NO_DISPLAY_FIX, WINDOWLESS_DRIVERS, KeyboardPlayer, NoDisplayError, require_display,
+    require_window_driver,
 )
 
 
-class NoDisplayError(RuntimeError):
-    """Keyboard play cannot open a window: it would record idle frames until --max-episode-steps."""
-
-
-def require_display(environ=os.environ, platform: str = sys.platform) -> None:
-    """Fail before any recording if keyboard play would get no window, hence no key presses.
-
-    Without a display SDL falls back to its offscreen driver without an error, and the recorder then
-    writes 2,000 idle frames per episode. On Linux and the BSDs SDL opens a window through X11
-    (``DISPLAY``) or Wayland (``WAYLAND_DISPLAY``); an explicit ``SDL_VIDEODRIVER`` is the user's
-    (or a test's) choice and is respected, ``dummy`` included. macOS and Windows always have one.
-    """
-    if environ.get("SDL_VIDEODRIVER") or not platform.startswith(("linux", "freebsd", "openbsd", "netbsd")):
-        return
-    if not (environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY")):
-        raise NoDisplayError(f"Keyboard play found no display (DISPLAY and WAYLAND_DISPLAY are unset): {NO_DISPLAY_FIX}")
-
-
-def require_window_driver(pygame, environ=os.environ) -> None:
-    """After ``pygame.display.init()``: refuse a windowless driver that SDL fell back to unasked."""
-    driver = pygame.display.get_driver()
-    if driver in WINDOWLESS_DRIVERS and not environ.get("SDL_VIDEODRIVER"):
-        raise NoDisplayError(f"Keyboard play found no display (SDL fell back to its {driver!r} driver): {NO_DISPLAY_FIX}")
-
-
-class KeyboardPlayer:
-    """A pygame window showing the world's ``render()`` image, and the keys held in it.
-
-    Subclasses name their keys (``key_names``: pygame key -> name) and turn the held keys
-    into a waypoint action (``command``).
-    """
-
-    task = "keyboard_play"
-    caption = "PLATO play"
-
-    def __init__(self, env):
-        require_display()
-        import pygame
-
-        self.pygame = pygame
-        try:
-            pygame.display.init()  # key events need the video system, even under SDL's dummy driver
-        except pygame.error as error:
-            raise NoDisplayError(f"Keyboard play could not open a display ({error}): {NO_DISPLAY_FIX}") from error
-        require_window_driver(pygame)
-        self.env = env
-        self.keys = dict.fromkeys(self.key_names().values(), False)
-        self.quit = False
-        self.end_episode = False
-        self.window = None
-
-    def key_names(self) -> dict[int, str]:
-        raise NotImplementedError
-
-    def command(self, obs: dict) -> np.ndarray:
-        raise NotImplementedError
-
-    def reset(self, obs: dict) -> None:
-        self.velocity = None
-        self.end_episode = False
-
-    def act(self, obs: dict) -> np.ndarray | None:
-        """Read the keyboard, show the world, and return the waypoint action (None: episode over)."""
-        self._handle_events()
-        self._show(self.env.render())
-        if self.quit or self.end_episode:
-            return None
-        return self.command(obs)
-
-    def smoothed(self, target_velocity: np.ndarray) -> np.ndarray:
-        """The released teleop's 50/50 low-pass filter on the commanded velocity."""
-        previous = np.zeros_like(target_velocity) if self.velocity is None else self.velocity
-        self.velocity = COMMAND_SMOOTHING * previous + (1 - COMMAND_SMOOTHING) * target_velocity
-        return self.velocity
-
-    def _handle_events(self) -> None:
-        pg, names = self.pygame, self.key_names()
-        for event in pg.event.get():
-            if event.type == pg.QUIT or (event.type == pg.KEYDOWN and event.key == pg.K_ESCAPE):
-                self.quit = True
-            elif event.type == pg.KEYDOWN and event.key == pg.K_r:
-                self.end_episode = True
-            elif event.type in (pg.KEYDOWN, pg.KEYUP) and event.key in names:
-                self.keys[names[event.key]] = event.type == pg.KEYDOWN
-
-    def _show(self, image: np.ndarray) -> None:
-        pg = self.pygame
-        if self.window is None:
-            self.window = pg.display.set_mode(image.shape[1::-1])
-            pg.display.set_caption(self.caption)
-        self.window.blit(pg.surfarray.make_surface(image.swapaxes(0, 1)), (0, 0))
-        pg.display.flip()
-
-    def close(self) -> None:
-        if self.window is not None:
-            self.pygame.display.quit()
-            self.window = None
-
-
-class KeyboardPlay(KeyboardPlayer):
-    """Block2D: arrows move the ego at 120 px/s, ``g`` holds the tether."""
-
-    caption = "PLATO play: arrows move, g tethers, r new episode, Esc quits"
-
-    def key_names(self) -> dict[int, str]:
-        pg = self.pygame
-        return {pg.K_LEFT: "left", pg.K_RIGHT: "right", pg.K_UP: "up", pg.K_DOWN: "down", pg.K_g: "grab"}
-
-    def command(self, obs: dict) -> np.ndarray:
-        k = self.keys
-        velocity = self.smoothed(TELEOP_SPEED * np.array([k["right"] - k["left"], k["up"] - k["down"]], float))
-        target = obs["agent_pos"][0:2] + velocity / world.KP
-        return np.array([target[0], target[1], float(k["grab"])], np.float32)
-
-
 def make_keyboard_player(world_name: str, env) -> KeyboardPlayer:
-    """The keyboard player of a world."""
-    if world_name == "block2d":
-        return KeyboardPlay(env)
-    from plato_lerobot.play.keyboard3d import KeyboardPlay3D
-
-    return KeyboardPlay3D(env)
+    """The keyboard player of a world (its registry entry's ``keyboard_player``)."""
+    return load(world(world_name).keyboard_player)(env)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -162,8 +36,6 @@ def main(argv: list[str] | None = None) -> None:
     import time
 
     import gymnasium as gym
-
-    from plato_lerobot.envs import WORLDS
 
     parser = argparse.ArgumentParser(description=main.__doc__)
     parser.add_argument("--world", default="block2d", choices=sorted(WORLDS))
@@ -174,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     require_display()  # before building the world (seconds for the 3D ones)
 
     kwargs = {"gui": True} if args.gui and args.world != "block2d" else {}
-    env = gym.make(WORLDS[args.world], render_mode="rgb_array", render_size=400, **kwargs).unwrapped
+    env = gym.make(WORLDS[args.world].gym_id, render_mode="rgb_array", render_size=400, **kwargs).unwrapped
     player = make_keyboard_player(args.world, env)
     obs, _ = env.reset(seed=args.seed)
     player.reset(obs)

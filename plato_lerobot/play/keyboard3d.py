@@ -4,15 +4,15 @@ The held keys give an end-effector velocity (0.15 m/s, 0.8 rad/s yaw, low-pass f
 Block2D), emitted as the waypoint whose P-law step is that velocity. The gripper
 waypoint is 255 while ``g`` is held, else 0. Run it with ``plato-teleop --world block3d_flat``
 (``--gui`` also opens pybullet's GUI); the window, keys and episode handling are the shared
-:class:`~plato_lerobot.play.keyboard.KeyboardPlayer`.
+:class:`~plato_lerobot.play.keyboard_player.KeyboardPlayer`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from plato_lerobot.envs import panda_tabletop as world
-from plato_lerobot.play.keyboard import KeyboardPlayer
+from plato_lerobot.envs.panda import robot as world
+from plato_lerobot.play.keyboard_player import KeyboardPlayer
 
 TELEOP_SPEED = 0.15  # m/s
 TELEOP_YAW_SPEED = 0.8  # rad/s

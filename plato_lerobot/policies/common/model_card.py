@@ -17,6 +17,7 @@ from pathlib import Path
 from huggingface_hub import ModelCard, ModelCardData
 
 from plato_lerobot.datasets.cards import CITATION, HOMEPAGE, PAPER
+from plato_lerobot.envs.registry import WORLDS as REGISTRY
 
 TEMPLATE = Path(__file__).with_name("model_card_template.md")
 ARXIV_ID = PAPER.rsplit("/", 1)[-1]
@@ -27,7 +28,7 @@ METHOD_TITLES = {
     "play_lmp": "Play-LMP",
     "play_gcbc": "Play-GCBC",
 }
-WORLD_TITLES = {"block2d": "Block2D", "block3d_flat": "Block3D-Flat", "block3d_platforms": "Block3D-Platforms"}
+WORLD_TITLES = {name: spec.title for name, spec in REGISTRY.items()}
 ENV_PREFIX = "plato_"
 SETTINGS = (  # (config field, what the card calls it); fields a method lacks are skipped
     ("horizon", "window length H (steps at 10 Hz)"),

@@ -10,12 +10,9 @@ the trained layout comes from the feature names training copies into ``config.js
 match, so the message says which world each side is and what to run instead.
 """
 
-import importlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
-
-import gymnasium as gym
 
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 
@@ -43,16 +40,11 @@ class WorldLayout:
 
 
 def known_layouts() -> list[WorldLayout]:
-    """Every world's layout, read from its env class (imports the worlds: only to explain an error)."""
-    from plato_lerobot.envs import WORLDS
+    """Every world's layout, read from the world registry (no world is imported)."""
+    from plato_lerobot.envs.registry import WORLDS
 
-    layouts = []
-    for world, gym_id in WORLDS.items():
-        module, name = gym.spec(gym_id).entry_point.split(":")
-        env_class = getattr(importlib.import_module(module), name)
-        layouts.append(WorldLayout(world, tuple(env_class.AGENT_POS_NAMES), tuple(env_class.ENVIRONMENT_STATE_NAMES),
-                                   tuple(env_class.ACTION_NAMES)))
-    return layouts
+    return [WorldLayout(name, spec.agent_pos_names, spec.environment_state_names, spec.action_names)
+            for name, spec in WORLDS.items()]
 
 
 def trained_layout(config) -> WorldLayout | None:

@@ -1,0 +1,80 @@
+"""Same seeds, same worlds: digests of goal demos, their replays and scripted play, recorded before issue 11's refactor.
+
+The values below were computed with the code at 7b2369e (before the world base, the registry and the
+Panda split) by exactly these functions; a change that moves world code must keep them. The full
+check (every parquet column of same-seed ``plato-record`` datasets, every goal demo) is
+``benchmarks/world_identity.py``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import plato_lerobot  # noqa: F401  (registers the gym ids)
+from plato_lerobot.envs import WORLDS
+from plato_lerobot.play.demonstrator import ScriptedPlay
+
+GOAL_DIGESTS = {  # (world, task) at seed 0 -> sha256 prefix of goal demo, reset obs and every replayed step
+    ("block2d", "push_left"): "0ae1e9e644177568",
+    ("block2d", "push_right"): "dacb026cd46a1f93",
+    ("block2d", "pull_left"): "4390d9c96224e0cf",
+    ("block2d", "pull_right"): "5f3f03642055b4fa",
+    ("block2d", "lift"): "da34da2a20235d7c",
+    ("block2d", "tip"): "7452d7ddf66e8f48",
+    ("block2d", "side_rotate"): "d56981b80fcd31dc",
+    ("block3d_flat", "rotate_pos"): "042532219adaf01d",
+    ("block3d_platforms", "lift_left"): "c3d45e2af1345bfc",
+}
+PLAY_DIGESTS = {"block2d": ("57991c43f90e9b39", 150), "block3d_flat": ("2d232068642dd17b", 60)}  # seed 3, steps
+
+
+def _update(h, obs) -> None:
+    for value in obs.values():
+        h.update(np.ascontiguousarray(value).tobytes())
+
+
+def goal_digest(world: str, task: str, seed: int) -> str:
+    env = gym.make(WORLDS[world], task=task, render_mode=None)
+    obs, _ = env.reset(seed=seed)
+    h = hashlib.sha256(np.ascontiguousarray(env.unwrapped.goal_demo).tobytes())
+    _update(h, obs)
+    for action in env.unwrapped.goal_demo:
+        obs, _, terminated, truncated, info = env.step(action)
+        _update(h, obs)
+        h.update(bytes([bool(terminated), bool(truncated), bool(info["contact"])]))
+        if terminated or truncated:
+            break
+    env.close()
+    return h.hexdigest()[:16]
+
+
+def play_digest(world: str, seed: int, steps: int) -> str:
+    env = gym.make(WORLDS[world], render_mode=None).unwrapped
+    play = ScriptedPlay(world, np.random.default_rng(seed))
+    obs, _ = env.reset(seed=seed)
+    play.reset(obs)
+    h = hashlib.sha256()
+    for _ in range(steps):
+        action = play.act(obs)
+        if action is None:
+            break
+        h.update(np.asarray(action, np.float32).tobytes())
+        obs, *_ = env.step(action)
+        _update(h, obs)
+    env.close()
+    return h.hexdigest()[:16]
+
+
+@pytest.mark.parametrize(("world", "task"), sorted(GOAL_DIGESTS))
+def test_goal_demo_and_replay_are_unchanged(world, task):
+    assert goal_digest(world, task, 0) == GOAL_DIGESTS[world, task]
+
+
+@pytest.mark.parametrize("world", sorted(PLAY_DIGESTS))
+def test_scripted_play_is_unchanged(world):
+    digest, steps = PLAY_DIGESTS[world]
+    assert play_digest(world, 3, steps) == digest

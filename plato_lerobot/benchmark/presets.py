@@ -1,10 +1,11 @@
 """Benchmark presets (budgets) and the paper's numbers to put side by side (docs/reference.md, 'Paper results').
 
 Measured on the shared 2-core development machine (OMP_NUM_THREADS=1): see the issue-5 note
-for the wall times of ``smoke`` and ``demo``. ``cpu`` (3 methods x 3 seeds, 1,500 steps x 128 at
-lr 3e-3) took 25 minutes with ``--jobs 2`` on 2 cores (docs/results/block2d_cpu.md; its learning
-curve, docs/results/block2d_cpu_learning_curve.png, still rises at 2,000 steps); ``paper`` is the paper's scale (15 h of scripted play, the configs'
-batch 1024 x 100k steps) for a GPU.
+for the wall times of ``smoke`` and ``demo``. ``cpu`` (3 methods x 3 seeds, 3,000 steps x 16
+frames x 8 windows at lr 3e-3, chosen from the learning curve
+docs/results/block2d_cpu_learning_curve.png) took 31.7 minutes with ``--jobs 2`` on 2 cores
+(docs/results/block2d_cpu.md); ``paper`` is the paper's scale (15 h of scripted play, the
+configs' batch 1024 x 100k steps) for a GPU.
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ PRESETS: dict[str, Preset] = {
         "cpu", hours_of_play=2.0, heldout_hours=0.2, steps=3000, batch_size=16, optimizer_lr=3e-3, episodes_per_task=20,
         seeds=(0, 1, 2), windows_per_frame=8, eval_batch_size=10, record_workers=2, log_freq=200, tsne_points=400,
         diagnose_episodes=10,
-        description="3 methods x 3 seeds, about 25 minutes on 2 cores with --jobs 2; resumable, run it in the background",
+        description="3 methods x 3 seeds, about 32 minutes on 2 cores with --jobs 2; resumable, run it in the background",
     ),
     "paper": Preset(
         "paper", hours_of_play=15.0, heldout_hours=0.5, steps=None, batch_size=None, optimizer_lr=None, episodes_per_task=100,

@@ -166,3 +166,30 @@ def test_mean_se_and_eval_parsing():
     parsed = parse_eval_info(info)
     assert parsed["tasks"]["lift"]["n_episodes"] == 3 and abs(parsed["tasks"]["lift"]["success"] - 2 / 3) < 1e-9
     assert parsed["tasks"]["tip"]["success"] == 0.0 and parsed["overall_success"] == 0.5
+
+
+def test_every_world_has_a_benchmark_with_the_papers_task_order():
+    """The benchmark runs every registered world; the paper's columns are the world's own tasks."""
+    import importlib
+
+    from plato_lerobot.benchmark.presets import PAPER, WORLDS
+    from plato_lerobot.envs.registry import WORLDS as REGISTRY
+
+    assert set(WORLDS) == set(REGISTRY)
+    for world, table in PAPER.items():
+        tasks = list(importlib.import_module(WORLDS[world]["module"]).TASKS)
+        assert table["tasks"] == tasks, world
+        assert all(len(values) == len(tasks) for values in table["methods"].values()), world
+
+
+@pytest.mark.slow
+def test_block3d_flat_smoke_benchmark(tmp_path):
+    """The 3D worlds through the same stages (about 4 minutes on 2 cores)."""
+    out = tmp_path / "smoke3d"
+    stdout = run([*benchmark_command(), "--world", "block3d_flat", "--preset", "smoke", "--output", str(out)])
+    assert "| PLATO (paper) |" in stdout and "Push-F" in stdout
+    results = json.loads((out / "results.json").read_text())
+    assert results["tasks"] == ["push_forward", "push_left", "push_backward", "push_right", "rotate_pos", "rotate_neg"]
+    for row in results["methods"]:
+        assert row["diagnose"] is None  # plato-diagnose knows Block2D only
+        assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])

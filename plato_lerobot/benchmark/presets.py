@@ -92,10 +92,34 @@ PAPER: dict[str, dict] = {
             "plato": [(99.1, 0.5), (98.8, 1.2), (69.0, 3.8), (81.4, 3.0), (71.5, 2.3), (86.9, 3.6), (73.8, 1.0)],
         },
     },
+    "block3d_flat": {
+        "source": "PLATO (CoRL 2022), appendix D.1, Block3D-Flat success rates",
+        "tasks": ["push_forward", "push_left", "push_backward", "push_right", "rotate_pos", "rotate_neg"],
+        "titles": ["Push-F", "Push-L", "Push-B", "Push-R", "Rot(+)", "Rot(-)"],
+        "methods": {
+            "play_gcbc": [(71.3, 3.0), (65.7, 10.0), (57.5, 11.2), (50.1, 7.8), (53.7, 2.6), (42.4, 1.9)],
+            "play_lmp": [(68.0, 4.5), (63.0, 4.4), (50.6, 2.3), (28.0, 9.0), (39.6, 3.2), (40.7, 3.4)],
+            "plato": [(77.4, 4.3), (89.4, 5.5), (74.0, 4.7), (84.0, 5.0), (83.3, 4.4), (78.6, 6.7)],
+        },
+    },
+    "block3d_platforms": {
+        "source": "PLATO (CoRL 2022), appendix D.1, Block3D-Platforms success rates",
+        "tasks": ["push_forward", "push_left", "push_backward", "push_right",
+                  "lift_forward", "lift_left", "lift_backward", "lift_right"],
+        "titles": ["Push-F", "Push-L", "Push-B", "Push-R", "Lift-F", "Lift-L", "Lift-B", "Lift-R"],
+        "methods": {
+            "play_gcbc": [(95.5, 1.5), (69.7, 10.4), (81.8, 6.7), (83.4, 5.6), (18.2, 10.0), (40.8, 11.4), (31.9, 2.3),
+                          (24.6, 9.8)],
+            "play_lmp": [(84.7, 7.3), (85.3, 3.4), (90.0, 2.9), (91.2, 2.6), (47.2, 5.6), (55.1, 4.6), (48.6, 10.9),
+                         (51.8, 13.6)],
+            "plato": [(98.3, 0.4), (97.2, 1.4), (97.8, 2.2), (99.7, 0.3), (75.6, 1.9), (94.0, 2.0), (81.0, 1.1),
+                      (92.8, 1.7)],
+        },
+    },
 }
 
-# The worlds the benchmark runs (the 3D ones have no benchmark table yet: issue 11, item 4).
-BENCHMARK_WORLDS = ("block2d",)
+# The worlds the benchmark runs: every registered world.
+BENCHMARK_WORLDS = tuple(REGISTRY)
 # world -> (LeRobot env type, world module with TASKS, configs folder, whether plato-diagnose knows it),
 # read from the world registry (plato_lerobot/envs/registry.py)
 WORLDS: dict[str, dict] = {

@@ -23,6 +23,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from plato_lerobot.benchmark.presets import METHODS
 from plato_lerobot.benchmark.runner import policy_overrides
 
 BIN = Path(sys.executable).parent
@@ -114,6 +115,13 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=1, help="methods trained at the same time")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
+    if args.every < 1 or args.steps < args.every or args.steps % args.every:
+        parser.error(f"--steps ({args.steps}) must be a positive multiple of --every ({args.every})")
+    if not (args.dataset / "meta" / "info.json").exists():
+        parser.error(f"{args.dataset} is not a LeRobotDataset: pass plato-segment's --output")
+    unknown = [method for method in args.methods if method not in METHODS]
+    if unknown:
+        parser.error(f"unknown methods {unknown}; choose from {list(METHODS)}")
     args.out.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=max(args.jobs, 1)) as pool:
         curves = dict(zip(args.methods, pool.map(lambda method: curve(method, args), args.methods)))

@@ -182,6 +182,19 @@ def test_every_world_has_a_benchmark_with_the_papers_task_order():
         assert all(len(values) == len(tasks) for values in table["methods"].values()), world
 
 
+def test_3d_cpu_preset_evaluates_fewer_episodes_and_flags_override_it():
+    """A 3D episode is ~25x slower than a Block2D one: the cpu preset halves its evaluation there only."""
+    from plato_lerobot.benchmark.cli import build_parser, resolve_preset
+
+    parser = build_parser()
+    block2d = resolve_preset(parser.parse_args(["--preset", "cpu", "--output", "o"]))
+    flat = resolve_preset(parser.parse_args(["--world", "block3d_flat", "--preset", "cpu", "--output", "o"]))
+    flagged = resolve_preset(parser.parse_args(["--world", "block3d_flat", "--preset", "cpu", "--output", "o",
+                                                "--episodes-per-task", "20"]))
+    assert (block2d.episodes_per_task, flat.episodes_per_task, flagged.episodes_per_task) == (20, 10, 20)
+    assert flat.steps == block2d.steps and flat.windows_per_frame == block2d.windows_per_frame
+
+
 @pytest.mark.slow
 def test_block3d_flat_smoke_benchmark(tmp_path):
     """The 3D worlds through the same stages (about 4 minutes on 2 cores)."""

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from plato_lerobot.benchmark import latents, results
-from plato_lerobot.benchmark.presets import METHODS, PAPER, PRESETS, WORLDS, Preset
+from plato_lerobot.benchmark.presets import METHODS, PAPER, PRESETS, WORLDS, Preset, preset_for
 from plato_lerobot.benchmark.runner import Benchmark, RunKey, StageFailed, as_dict, read_json, write_json
 
 HELDOUT_SEED = 10_000
@@ -52,7 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def resolve_preset(args: argparse.Namespace) -> Preset:
-    preset = PRESETS[args.preset].with_overrides(
+    preset = preset_for(args.preset, args.world).with_overrides(
         steps=args.steps, batch_size=args.batch_size, hours_of_play=args.hours_of_play,
         episodes_per_task=args.episodes_per_task, eval_batch_size=args.eval_batch_size, device=args.device,
         seeds=tuple(args.seeds) if args.seeds else None, methods=tuple(args.methods) if args.methods else None,

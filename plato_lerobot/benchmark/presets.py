@@ -77,6 +77,23 @@ PRESETS: dict[str, Preset] = {
     ),
 }
 
+# A budget a world needs beyond its preset. A 3D evaluation episode costs about 5 s of pybullet
+# against 0.2 s in Block2D (docs/results/block2d_cpu.md, eval time per seed), so the 3D cpu preset
+# evaluates 10 episodes per task and seed (30 per task and method over the 3 seeds) to fit 2 hours
+# of 2 cores; training keeps Block2D's 3,000 x 16 x 8 windows at lr 3e-3.
+WORLD_BUDGETS: dict[tuple[str, str], dict] = {
+    ("cpu", world): {"episodes_per_task": 10,
+                     "description": "3 methods x 3 seeds, 10 episodes per task and seed, sized for 2 h on 2 cores "
+                                    "with --jobs 2; resumable, run it in the background"}
+    for world in ("block3d_flat", "block3d_platforms")
+}
+
+
+def preset_for(name: str, world: str) -> Preset:
+    """The preset ``name`` as ``world`` runs it (WORLD_BUDGETS applied)."""
+    return PRESETS[name].with_overrides(**WORLD_BUDGETS.get((name, world), {}))
+
+
 # --- the paper's numbers (docs/reference.md, 'Paper results'), success %, mean (std-err) over 3 seeds
 # world -> (task columns in our names, paper column titles, {method: [(mean, se), ...]})
 PAPER: dict[str, dict] = {

@@ -36,8 +36,9 @@ class Task:
     """An evaluation task: the goal is made by one primitive named in ``primitive_names``."""
 
     primitive_names: tuple[str, ...]
-    criterion: str  # "position" or "angle" (the world's tolerances)
+    criterion: str  # "position" or "angle" (the world's tolerances); a world may add its own
     description: str  # natural-language goal, LeRobot's `task_description`
+    tolerance: float | None = None  # this task's own tolerance (None: the world's for the criterion)
 
 
 def play_observation_space(agent_dim: int, object_dim: int) -> spaces.Dict:
@@ -162,10 +163,10 @@ class PlayWorldEnv(gym.Env):
                 return start
 
     def is_success(self, object_state: np.ndarray, goal: np.ndarray) -> bool:
-        """The task test: the world's position or angle error under its tolerance."""
+        """The task test: the world's position or angle error under its tolerance (or the task's own)."""
         if self.task_spec.criterion == "position":
-            return bool(self.position_error(object_state, goal) < self.POSITION_TOLERANCE)
-        return bool(self.angle_error(object_state, goal) < self.ANGLE_TOLERANCE)
+            return bool(self.position_error(object_state, goal) < (self.task_spec.tolerance or self.POSITION_TOLERANCE))
+        return bool(self.angle_error(object_state, goal) < (self.task_spec.tolerance or self.ANGLE_TOLERANCE))
 
     def _get_obs(self) -> dict[str, np.ndarray]:
         return {F.ENV_AGENT_POS: self.agent_state(), F.ENV_ENVIRONMENT_STATE: self.object_state(), F.ENV_GOAL: self.goal.copy()}

@@ -1,4 +1,4 @@
-"""The worlds as LeRobot env types (``--env.type=plato_block2d``, ``plato_block3d_flat``, ``plato_block3d_platforms``), for lerobot-eval and lerobot-train.
+"""The worlds as LeRobot env types (``--env.type=plato_block2d``, ``plato_block3d_flat``, ``plato_block3d_platforms``, ``plato_playroom3d``), for lerobot-eval and lerobot-train.
 
 LeRobot builds an env from its config with ``gym.make(config.gym_id, **config.gym_kwargs)``
 and maps the observation keys with ``features_map``: ``agent_pos`` -> ``observation.state``,
@@ -144,6 +144,22 @@ class Block3DPlatformsEnvConfig(Block3DEnvConfig):
 
     world = "block3d_platforms"
     task: str | None = WORLDS["block3d_platforms"].default_task
+
+
+@EnvConfig.register_subclass(WORLDS["playroom3d"].env_type)
+@dataclass
+class Playroom3DEnvConfig(PlatoEnvConfig):
+    """Playroom3D (``plato/Playroom3D-v0``). ``task``: one of ``playroom3d.TASKS``, a comma-separated list, or ``all``."""
+
+    world = "playroom3d"
+    task: str | None = WORLDS["playroom3d"].default_task
+    fps: int = F.FPS
+    fixed_mass: bool = False
+    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features("playroom3d"))
+    features_map: dict[str, str] = field(default_factory=_features_map)
+
+    def world_kwargs(self) -> dict:
+        return {"fixed_mass": self.fixed_mass}
 
 
 def env_config_class(world: str) -> type[PlatoEnvConfig]:

@@ -73,6 +73,11 @@ class StartState:
     def box(self) -> BoxStart:
         return BoxStart(self.box_pos, self.box_yaw, self.box_size, self.box_mass)
 
+    @property
+    def object_start(self) -> BoxStart:
+        """What the world's object builds itself from (``Box.build``)."""
+        return self.box
+
 
 def push_tasks() -> dict[str, Task]:
     """The four push tasks both block worlds have (docs/reference.md, 'Evaluation tasks')."""
@@ -91,7 +96,10 @@ class PandaTabletopEnv(PlayWorldEnv):
 
     The world is a :class:`~plato_lerobot.envs.panda.robot.PandaRobot` (``self.robot``), a
     :class:`~plato_lerobot.envs.panda.scene.Tabletop` (``self.scene``) and one object
-    (``self.object``, a :class:`~plato_lerobot.envs.panda.objects.Box` here).
+    (``self.object``, a :class:`~plato_lerobot.envs.panda.objects.Box` here). A world with other
+    furniture or objects overrides ``_make_scene`` / ``_make_object`` (each with the Tabletop's and
+    the Box's methods), ``_start_state`` (its start record, with an ``object_start``),
+    ``_connect_objects`` and ``_contact_bodies`` (Playroom3D does).
     """
 
     AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES = AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES
@@ -122,11 +130,34 @@ class PandaTabletopEnv(PlayWorldEnv):
         self.action_space = spaces.Box(low, high, dtype=np.float32)
         self.bullet: bullet_client.BulletClient | None = None
         self.robot = PandaRobot()
-        self.scene = Tabletop(platforms=self.PLATFORMS)
-        self.object = Box()
+        self.scene = self._make_scene()
+        self.object = self._make_object()
         self.table: int | None = None
         self.walls: list[int] = []
         super().__init__(task, render_mode, render_size)
+
+    # --- What stands on the table (a world with other furniture overrides these) ---------------
+    def _make_scene(self):
+        return Tabletop(platforms=self.PLATFORMS)
+
+    def _make_object(self):
+        return Box()
+
+    def _start_state(self, robot_q: tuple[float, ...], object_start):
+        """The world's start record from the robot joints and the object's start."""
+        box = object_start
+        return StartState(robot_q, box.pos, box.yaw, box.size, box.mass)
+
+    def _placeholder_start(self):
+        """Any valid start: the world is built from it once before the first IK robot start."""
+        return StartState(tuple(REST_Q), (0.42, 0.13, 0.3), 0.0, (0.04, 0.04, 0.04), 0.1)
+
+    def _connect_objects(self) -> None:
+        """After the object is built: collision filters between it and the scene (none here)."""
+
+    def _contact_bodies(self) -> list[int]:
+        """The bodies whose contact with the robot is the interaction bit."""
+        return [self.object.body]
 
     # --- The object (what tests and tools read) ----------------------------------------------
     @property
@@ -164,7 +195,8 @@ class PandaTabletopEnv(PlayWorldEnv):
         self.robot.load(b, ignore_visual_shapes=self.render_mode is None and not self.gui)
         self.robot.pass_through(self.walls)
         self.robot.set_joints(start.robot_q)
-        self.object.build(b, start.box)
+        self.object.build(b, start.object_start)
+        self._connect_objects()
         if self.gui:
             b.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 1)
 
@@ -183,17 +215,17 @@ class PandaTabletopEnv(PlayWorldEnv):
     def _draw_start(self) -> StartState:
         rng = self.np_random
         low, high = self._start_box()
-        box = self.object.draw_start(rng, low, high, self.fixed_mass)
+        object_start = self.object.draw_start(rng, low, high, self.fixed_mass)
         robot_q = tuple(REST_Q)
         if self.randomize_robot_start:
             robot_q = self._robot_start_q(rng.uniform(low, high))
-        return StartState(robot_q, box.pos, box.yaw, box.size, box.mass)
+        return self._start_state(robot_q, object_start)
 
     def _robot_start_q(self, xy: np.ndarray) -> tuple[float, ...]:
         """Released robot start: IK-place the gripper above ``xy`` at surface + 0.35 m, pointing down."""
         self._connect()
         if self.robot.body is None:
-            self._build_world(StartState(tuple(REST_Q), (0.42, 0.13, 0.3), 0.0, (0.04, 0.04, 0.04), 0.1))
+            self._build_world(self._placeholder_start())
         return self.robot.start_q(xy)
 
     def _start_is_valid(self) -> bool:
@@ -231,7 +263,7 @@ class PandaTabletopEnv(PlayWorldEnv):
 
     def in_contact(self) -> bool:
         """Any contact between any robot link and the object (docs/reference.md, '3D contact')."""
-        return bool(self.bullet.getContactPoints(bodyA=self.robot.body, bodyB=self.object.body))
+        return any(self.bullet.getContactPoints(bodyA=self.robot.body, bodyB=body) for body in self._contact_bodies())
 
     def _outside(self, obs: dict[str, np.ndarray]) -> bool:
         """Blow-up (besides NaN/inf, see the base): the object fell off the table or left the walls."""

@@ -69,6 +69,7 @@ _BLOCK3D_AGENT = (
     "ee_wx", "ee_wy", "ee_wz", "gripper", "finger_left_contact", "finger_right_contact",
 )  # fmt: skip
 _BLOCK3D_BOX = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "wx", "wy", "wz", "size_x", "size_y", "size_z")
+_PLAYROOM_OBJECTS = (*_BLOCK3D_BOX, "drawer_q", "drawer_qd", "cabinet_q", "cabinet_qd")  # block, then the two joints
 _BLOCK3D_ACTION = ("target_x", "target_y", "target_z", "target_roll", "target_pitch", "target_yaw", "target_gripper")
 
 WORLDS: dict[str, WorldSpec] = {
@@ -128,6 +129,24 @@ WORLDS: dict[str, WorldSpec] = {
             configs="block3d_platforms",
             benchmark_tasks="plato_lerobot.envs.block3d_platforms",
             default_task="lift_forward",
+        ),
+        WorldSpec(
+            name="playroom3d",
+            title="Playroom3D",
+            gym_id="plato/Playroom3D-v0",
+            entry_point="plato_lerobot.envs.playroom3d:Playroom3DEnv",
+            primitives="plato_lerobot.play.playroom3d_primitives:library",
+            keyboard_player="plato_lerobot.play.keyboard3d:KeyboardPlay3D",
+            env_type="plato_playroom3d",
+            env_config="Playroom3DEnvConfig",
+            agent_pos_names=_BLOCK3D_AGENT,
+            environment_state_names=_PLAYROOM_OBJECTS,
+            action_names=_BLOCK3D_ACTION,
+            max_interaction_length=100,
+            dataset_card="playroom3d.md",
+            configs="playroom3d",
+            benchmark_tasks="plato_lerobot.envs.playroom3d",
+            default_task="drawer_open",
         ),
     )
 }

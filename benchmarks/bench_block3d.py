@@ -1,8 +1,9 @@
-"""Block3D speed, single core: env steps/s in scripted play and task resets/s per task, and where the time goes.
+"""Panda-world speed, single core: env steps/s in scripted play and task resets/s per task, and where the time goes.
 
-    python benchmarks/bench_block3d.py [--seconds 20] [--resets 3]
+    python benchmarks/bench_block3d.py [--seconds 20] [--resets 3] [--worlds block3d_flat,block3d_platforms,playroom3d]
 
-Target (issue 6): at least 100 env steps/s (10x real time) per core.
+Any registered Panda world (Block3D-Flat, Block3D-Platforms, Playroom3D, ...) by its registry name.
+Target (issues 6 and 12): at least 100 env steps/s (10x real time) per core.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import time
 
 from play_timing import time_scripted_play
 from plato_lerobot.envs import panda_tabletop as base
-from plato_lerobot.envs.block3d import Block3DFlatEnv, Block3DPlatformsEnv
+from plato_lerobot.envs.registry import WORLDS, load
 
 
 class Timed:
@@ -63,17 +64,20 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--resets", type=int, default=3)
     parser.add_argument("--substeps", type=int, default=base.NUM_SUBSTEPS, help="pybullet substeps (the released code: 40)")
-    parser.add_argument("--worlds", default="block3d_flat,block3d_platforms")
+    parser.add_argument("--worlds", default="block3d_flat,block3d_platforms", help="comma-separated registry names")
+    parser.add_argument("--tasks", default="all", help="task resets to time: comma-separated, 'all' or 'none'")
     args = parser.parse_args()
-    for cls, world in ((Block3DFlatEnv, "block3d_flat"), (Block3DPlatformsEnv, "block3d_platforms")):
-        if world not in args.worlds.split(","):
-            continue
+    for world in args.worlds.split(","):
+        cls = load(WORLDS[world].entry_point)
+        if not issubclass(cls, base.PandaTabletopEnv):
+            raise SystemExit(f"{world} is not a Panda world")
         r = play_steps_per_second(cls, world, args.seconds, args.substeps)
         print(f"{world} play: {r['with_play']:.0f} steps/s with the demonstrator and resets, {r['env_only']:.0f} steps/s "
               f"env.step alone ({r['steps']} steps, {r['episodes']} episodes)")
         print(f"  per env step {r['step_ms']:.1f} ms = stepSimulation x5 {r['sim_ms']:.1f} ms + OSC x5 {r['control_ms']:.1f} ms "
               f"+ obs/P-law {r['step_ms'] - r['sim_ms'] - r['control_ms']:.1f} ms; free-play reset {r['reset_ms']:.0f} ms")
-        for task in cls.TASKS:
+        tasks = [] if args.tasks == "none" else list(cls.TASKS) if args.tasks == "all" else args.tasks.split(",")
+        for task in tasks:
             resets, steps = task_resets_per_second(cls, task, args.resets, args.substeps)
             print(f"  task reset {task:<14} {resets:5.2f} resets/s ({steps:.0f} simulated steps/s)")
 

@@ -85,7 +85,7 @@ WORLD_BUDGETS: dict[tuple[str, str], dict] = {
     ("cpu", world): {"episodes_per_task": 10,
                      "description": "3 methods x 3 seeds, 10 episodes per task and seed, sized for 2 h on 2 cores "
                                     "with --jobs 2; resumable, run it in the background"}
-    for world in ("block3d_flat", "block3d_platforms")
+    for world in ("block3d_flat", "block3d_platforms", "playroom3d")
 }
 
 
@@ -131,6 +131,20 @@ PAPER: dict[str, dict] = {
                          (51.8, 13.6)],
             "plato": [(98.3, 0.4), (97.2, 1.4), (97.8, 2.2), (99.7, 0.3), (75.6, 1.9), (94.0, 2.0), (81.0, 1.1),
                       (92.8, 1.7)],
+        },
+    },
+    "playroom3d": {
+        "source": "PLATO (CoRL 2022), appendix D.1, Playroom3D success rates",
+        "tasks": ["push_left", "push_right", "cabinet_open", "cabinet_close", "drawer_open", "drawer_close",
+                  "to_cabinet", "to_drawer", "from_cabinet", "from_drawer"],
+        "titles": ["Push-L", "Push-R", "Cab-O", "Cab-C", "Dr-O", "Dr-C", "To-Cab", "To-Dr", "Fr-Cab", "Fr-Dr"],
+        "methods": {  # PLATO Cab-C: the paper prints its std-err as "6/9" (docs/reference.md, "Paper results")
+            "play_gcbc": [(29.1, 3.5), (52.9, 4.0), (47.7, 21.4), (1.2, 1.2), (86.7, 6.4), (22.5, 11.0), (52.2, 12.0),
+                          (60.6, 10.0), (6.3, 4.1), (3.7, 0.3)],
+            "play_lmp": [(25.5, 2.5), (60.3, 10.5), (61.2, 8.3), (0.0, 0.0), (65.3, 13.0), (27.2, 13.0), (34.7, 6.2),
+                         (45.5, 7.1), (1.0, 1.0), (19.7, 6.5)],
+            "plato": [(76.3, 15.0), (66.7, 15.0), (100.0, 0.0), (78.7, 6.9), (100.0, 0.0), (100.0, 0.0), (77.3, 3.7),
+                      (60.4, 2.0), (11.7, 1.8), (58.3, 3.5)],
         },
     },
 }

@@ -109,6 +109,7 @@ class PandaTabletopEnv(PlayWorldEnv):
     TASKS: dict[str, Task] = {}
     PLATFORMS = False
     WORLD_NAME = "block3d"
+    CAMERA_EYE, CAMERA_TARGET = (0.80, -0.22, 0.78), (0.40, 0.14, TABLE_TOP_Z)  # render()'s camera
 
     def __init__(
         self,
@@ -304,7 +305,7 @@ class PandaTabletopEnv(PlayWorldEnv):
         if self.bullet is None:
             return None if self.render_mode == "human" else np.zeros((self.render_size, self.render_size, 3), np.uint8)
         b = self.bullet
-        view = b.computeViewMatrix([0.80, -0.22, 0.78], [0.40, 0.14, TABLE_TOP_Z], [0, 0, 1])
+        view = b.computeViewMatrix(list(self.CAMERA_EYE), list(self.CAMERA_TARGET), [0, 0, 1])
         projection = b.computeProjectionMatrixFOV(50.0, 1.0, 0.05, 3.0)
         renderer = pybullet.ER_BULLET_HARDWARE_OPENGL if self.gui else pybullet.ER_TINY_RENDERER
         _, _, rgba, _, _ = b.getCameraImage(self.render_size, self.render_size, view, projection, renderer=renderer)

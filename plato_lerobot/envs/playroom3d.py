@@ -23,7 +23,7 @@ from plato_lerobot.envs.panda.scene import FRAME_SKIP, NUM_SUBSTEPS
 from plato_lerobot.envs.panda_tabletop import PandaTabletopEnv
 from plato_lerobot.envs.registry import WORLDS
 
-# --- Success tests (docs/reference.md, 'Playroom3D tasks') ----------------------------------------
+# --- Success tests (docs/reference.md, 'Success tests') -------------------------------------------
 NEAR, FAR = 0.025, 0.05  # m: push / to-cabinet, and to-drawer / from-cabinet / from-drawer
 DRAWER_TOLERANCE = 0.02  # m of prismatic travel
 CABINET_TOLERANCE = np.deg2rad(10.0)
@@ -116,6 +116,7 @@ class Playroom3DEnv(PandaTabletopEnv):
     TASKS = TASKS
     WORLD_NAME = "playroom3d"
     ENVIRONMENT_STATE_NAMES = list(_SPEC.environment_state_names)
+    CAMERA_EYE, CAMERA_TARGET = (1.15, 0.45, 0.85), (0.40, 0.0, 0.25)  # from the robot's right: desk, drawer, cabinet
 
     def __init__(
         self,

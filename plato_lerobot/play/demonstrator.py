@@ -1,9 +1,11 @@
 """The scripted play demonstrator: chains randomised primitives without resets (docs/reference.md, 'Play episodes').
 
-An episode is one env reset. The demonstrator draws how many primitives to chain (3-5), and
-before each one looks at the current scene, lists the feasible primitives, draws one kind
-(push, pull, tip, ...) uniformly, then one of its feasible sides, and its random parameters, and runs it (reach,
-act, wait, retreat) until it finishes or times out. The episode ends when the chain is done
+An episode is one env reset. The demonstrator draws how many primitives to chain (3-5, or the
+library's ``CHAIN_LENGTH``), and before each one looks at the current scene, lists the feasible
+primitives, draws one kind (push, pull, tip, ...) uniformly, then one of its feasible sides (or,
+where the library has ``choice_weights``, one feasible primitive with those weights: Playroom3D's
+sequential meta-policy), and its random parameters, and runs it (reach, act, wait, retreat) until
+it finishes or times out. The episode ends when the chain is done
 or nothing is feasible. Keyboard play exposes the same ``reset`` / ``act`` / ``task`` interface,
 so the recorder writes both the same way.
 """
@@ -28,7 +30,7 @@ class ScriptedPlay:
         self,
         world: str,
         rng: np.random.Generator,
-        chain_length: tuple[int, int] = CHAIN_LENGTH,
+        chain_length: tuple[int, int] | None = None,
         action_labels: str | None = None,
     ):
         """``action_labels``: Block2D only, ``phase`` (default) or ``carrot`` (see block2d_primitives)."""
@@ -39,8 +41,9 @@ class ScriptedPlay:
         self.library = primitive_library(world)
         self.primitive_options = {"labels": action_labels} if action_labels else {}
         self.rng = rng
-        self.chain_length = chain_length
+        self.chain_length = chain_length or getattr(self.library, "CHAIN_LENGTH", CHAIN_LENGTH)
         self.primitive = None
+        self.previous = None  # the last primitive's choice (weighted libraries look at it)
         self.remaining = 0
 
     @property
@@ -50,7 +53,7 @@ class ScriptedPlay:
 
     def reset(self, obs: dict) -> None:
         self.remaining = int(self.rng.integers(*self.chain_length))
-        self.primitive = None
+        self.primitive = self.previous = None
 
     def act(self, obs: dict) -> np.ndarray | None:
         scene = self.library.Scene.from_obs(obs)
@@ -67,10 +70,16 @@ class ScriptedPlay:
         choices = self.library.feasible_choices(scene)
         if not choices:
             return False
-        kinds = sorted({c.kind for c in choices})
-        kind = kinds[self.rng.integers(len(kinds))]
-        sides = [c for c in choices if c.kind == kind]
-        choice = sides[self.rng.integers(len(sides))]
+        weights = getattr(self.library, "choice_weights", None)
+        if weights is not None:
+            p = weights(choices, self.previous)
+            choice = choices[self.rng.choice(len(choices), p=p / p.sum())]
+        else:
+            kinds = sorted({c.kind for c in choices})
+            kind = kinds[self.rng.integers(len(kinds))]
+            sides = [c for c in choices if c.kind == kind]
+            choice = sides[self.rng.integers(len(sides))]
+        self.previous = choice
         self.primitive = self.library.make_primitive(scene, choice, self.rng, **self.primitive_options)
         self.remaining -= 1
         return True

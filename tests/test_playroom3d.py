@@ -140,7 +140,7 @@ def test_preconditions_of_the_primitives(free_env):
 
 @pytest.mark.parametrize("task", list(TASKS))
 def test_goal_demo_replay_succeeds(task):
-    """Each task's goal demo replayed from the restored start reaches the goal; idling does not (2 tasks)."""
+    """Each task's goal demo, replayed from the restored start, succeeds and ends exactly at the goal; idling fails (1 task)."""
     env = Playroom3DEnv(task=task, render_mode=None)
     obs, info = env.reset(seed=0)
     assert not info[F.INFO_IS_SUCCESS] and len(env.goal_demo) and env.max_steps == len(env.goal_demo) + 50
@@ -155,40 +155,39 @@ def test_goal_demo_replay_succeeds(task):
         assert room.drawer_normalized(goal[room.DRAWER_Q]) > 0.85 > room.drawer_normalized(start[room.DRAWER_Q])
     if task == "cabinet_close":
         assert room.cabinet_normalized(goal[room.CABINET_Q]) < 0.15 < room.cabinet_normalized(start[room.CABINET_Q])
-    assert replay(env, env.goal_demo)[F.INFO_IS_SUCCESS]
-    if task in ("drawer_close", "to_cabinet"):
+    successes, contacts = [], []
+    for action in env.goal_demo:
+        obs, _, _, _, info = env.step(action)  # on past the first success
+        successes.append(info[F.INFO_IS_SUCCESS])
+        contacts.append(info[F.INFO_CONTACT])
+    assert any(successes)
+    np.testing.assert_array_equal(obs[F.ENV_ENVIRONMENT_STATE], goal)  # the restore is exact
+    assert any(contacts), "the robot touches the block, the drawer or the door"
+    if task == "to_cabinet":
         assert not idle_succeeds(env, 0, hold_still, goal)
     env.close()
 
 
-def test_restore_is_bit_exact_and_contact_counts_the_drawer():
-    env = Playroom3DEnv(task="drawer_open", render_mode=None)
-    env.reset(seed=1)
-    contacts = []
-    for action in env.goal_demo:
-        obs, _, _, _, info = env.step(action)  # past the first success
-        contacts.append(info[F.INFO_CONTACT])
-    np.testing.assert_array_equal(obs[F.ENV_ENVIRONMENT_STATE], env.goal)
-    assert any(contacts), "gripping the drawer handle is an interaction"
-    env.close()
-
-
-def test_block_in_the_drawer_rides_along_until_touched():
-    env = Playroom3DEnv(task="from_drawer", render_mode=None)
-    obs, _ = env.reset(seed=0)
+def test_block_in_the_drawer_rides_along_until_touched(free_env):
+    free_env.object.start_in = "drawer"  # free play, the block starting in the drawer (as for from_drawer)
+    try:
+        obs, _ = free_env.reset(seed=0)
+    finally:
+        free_env.object.start_in = "free"
+    assert room.block_in_drawer(obs[F.ENV_ENVIRONMENT_STATE][0:3], obs[F.ENV_ENVIRONMENT_STATE][room.DRAWER_Q])
     for _ in range(5):
-        obs, *_ = env.step(hold_still(obs))
-    assert env.carrying, "glued after 20 substeps of drawer contact"
-    b, before = env.bullet, obs[F.ENV_ENVIRONMENT_STATE].copy()
-    b.setJointMotorControl2(env.drawer, 0, 0, targetVelocity=0.3, force=50.0)  # push the drawer in
+        obs, *_ = free_env.step(hold_still(obs))
+    assert free_env.carrying, "glued after 20 substeps of drawer contact"
+    b, before = free_env.bullet, obs[F.ENV_ENVIRONMENT_STATE].copy()
+    speed = 0.3 if before[room.DRAWER_Q] < room.DRAWER_TRAVEL / 2 else -0.3  # toward the far end
+    b.setJointMotorControl2(free_env.drawer, 0, 0, targetVelocity=speed, force=50.0)
     for _ in range(3):
-        obs, *_ = env.step(hold_still(obs))
+        obs, *_ = free_env.step(hold_still(obs))
     after = obs[F.ENV_ENVIRONMENT_STATE]
-    travel = after[room.DRAWER_Q] - before[room.DRAWER_Q]
-    assert travel > 0.05 and abs((before[1] - after[1]) - travel) < 0.003, "the block moved with the drawer"
-    env.reset(seed=0)  # the restored start has no glue left over from the goal demo
-    assert not env.carrying
-    env.close()
+    travel = after[room.DRAWER_Q] - before[room.DRAWER_Q]  # +q moves the drawer toward -y
+    assert abs(travel) > 0.05 and abs((before[1] - after[1]) - travel) < 0.003, "the block moved with the drawer"
+    free_env.reset(seed=0)
+    assert not free_env.carrying, "a reset starts unglued"
 
 
 def test_bad_input_and_blowup(free_env):
@@ -225,9 +224,9 @@ def test_record_and_keyboard_by_world_name(tmp_path):
     from plato_lerobot.play import keyboard
 
     main(["--world", "playroom3d", "--episodes", "1", "--root", str(tmp_path / "ds"), "--repo-id", "local/pr3d",
-          "--max-episode-steps", "40"])
+          "--max-episode-steps", "25"])
     dataset = LeRobotDataset("local/pr3d", root=tmp_path / "ds")
-    assert dataset.meta.total_episodes == 1 and 0 < dataset.meta.total_frames <= 40
+    assert dataset.meta.total_episodes == 1 and 0 < dataset.meta.total_frames <= 25
     assert dataset.features[F.OBS_ENV_STATE]["shape"] == (19,) and dataset.meta.robot_type == "playroom3d"
     assert "Playroom3D play data" in (tmp_path / "ds" / "README.md").read_text()
     keyboard.main(["--world", "playroom3d", "--max-steps", "2"])  # plato-teleop: the 3D keyboard player

@@ -116,7 +116,7 @@ class Playroom3DEnv(PandaTabletopEnv):
     TASKS = TASKS
     WORLD_NAME = "playroom3d"
     ENVIRONMENT_STATE_NAMES = list(_SPEC.environment_state_names)
-    CAMERA_EYE, CAMERA_TARGET = (1.15, 0.45, 0.85), (0.40, 0.0, 0.25)  # from the robot's right: desk, drawer, cabinet
+    CAMERA_EYE, CAMERA_TARGET = (-0.25, 0.55, 0.85), (0.42, -0.02, 0.28)  # from the front left: desk, drawer, cabinet
 
     def __init__(
         self,

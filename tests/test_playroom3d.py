@@ -290,3 +290,21 @@ def test_playroom3d_smoke_benchmark(tmp_path):
     assert results["tasks"] == list(TASKS)
     for row in results["methods"]:
         assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])
+
+
+def test_a_constant_feature_normalises_to_zero_not_to_hundreds():
+    """The waypoint roll is always pi; a float32 mean a little off pi must not become a huge input (smoke NaNs)."""
+    import torch
+    from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
+    from lerobot.processor import NormalizerProcessorStep, TransitionKey, create_transition
+
+    from plato_lerobot.policies.common.processing import guard_constant_features
+
+    stats = {F.ACTION: {"mean": np.array([3.1416004, 0.3]), "std": np.array([0.0, 0.1])}}
+    step = NormalizerProcessorStep(features={F.ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(2,))},
+                                   norm_map={FeatureType.ACTION: NormalizationMode.MEAN_STD},
+                                   stats=guard_constant_features(stats))
+    action = torch.tensor([[np.pi, 0.4]], dtype=torch.float32)
+    out = step(create_transition(observation={}, action=action))[TransitionKey.ACTION]
+    assert abs(float(out[0, 0])) < 1e-4 and abs(float(out[0, 1]) - 1.0) < 1e-4
+    assert guard_constant_features(None) is None

@@ -18,6 +18,7 @@ from torch import Tensor
 
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.config import PlayConfig
+from plato_lerobot.policies.common.processing import guard_constant_features
 from plato_lerobot.policies.common.sampler import PlayFrames
 
 CHANGEPOINT = "changepoint"  # in-memory only: see Windows
@@ -51,7 +52,7 @@ class NormalisedFrames:
         step = NormalizerProcessorStep(
             features={**config.input_features, **config.output_features},
             norm_map=config.normalization_mapping,
-            stats=stats,
+            stats=guard_constant_features(stats),
         )
         env_state = torch.from_numpy(frames.env_state)
         observation = {OBS_STATE: torch.from_numpy(frames.state), OBS_ENV_STATE: env_state, OBS_GOAL: env_state}

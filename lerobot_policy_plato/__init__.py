@@ -1,6 +1,44 @@
 """Entry point LeRobot's plugin discovery imports (distribution ``lerobot_policy_plato``).
 
-Importing it registers PLATO's policies and the ``plato_*`` env types with LeRobot.
+Importing it registers PLATO's policies and the ``plato_*`` env types with LeRobot, and exports
+the policy and config classes, as LeRobot's own policy packages do::
+
+    from lerobot_policy_plato import PlatoConfig, PlatoPolicy
+
+The policy classes are imported on first use (PEP 562), so LeRobot's discovery, which imports
+this module in every ``lerobot-*`` command, builds no torch models.
+
+It also replaces LeRobot's ~100-line torchcodec traceback (logged each time a dataset is opened
+when the system FFmpeg libraries are missing) by one line, in LeRobot's own commands too
+(``plato_lerobot/datasets/ffmpeg.py``; README.md, "FFmpeg"), and, when a LeRobot command fails on
+a damaged parquet file, names the file and the fix after LeRobot's traceback
+(``plato_lerobot/datasets/integrity.py``).
 """
 
-import plato_lerobot  # noqa: F401
+import importlib
+
+import plato_lerobot  # noqa: F401  (registers the policy and env types)
+from plato_lerobot.datasets.ffmpeg import shorten_missing_ffmpeg
+from plato_lerobot.datasets.integrity import explain_unreadable_data_at_exit
+from plato_lerobot.policies.play_gcbc.configuration_play_gcbc import PlayGCBCConfig
+from plato_lerobot.policies.play_lmp.configuration_play_lmp import PlayLMPConfig
+from plato_lerobot.policies.plato.configuration_plato import PlatoConfig, PlatoPreConfig, PlatoRConfig
+
+shorten_missing_ffmpeg()
+explain_unreadable_data_at_exit()
+
+_POLICIES = {
+    "PlatoPolicy": "plato_lerobot.policies.plato.modeling_plato",
+    "PlatoPrePolicy": "plato_lerobot.policies.plato.modeling_plato",
+    "PlatoRPolicy": "plato_lerobot.policies.plato.modeling_plato",
+    "PlayLMPPolicy": "plato_lerobot.policies.play_lmp.modeling_play_lmp",
+    "PlayGCBCPolicy": "plato_lerobot.policies.play_gcbc.modeling_play_gcbc",
+}
+
+__all__ = ["PlatoConfig", "PlatoPreConfig", "PlatoRConfig", "PlayLMPConfig", "PlayGCBCConfig", *_POLICIES]
+
+
+def __getattr__(name: str):
+    if name in _POLICIES:
+        return getattr(importlib.import_module(_POLICIES[name]), name)
+    raise AttributeError(f"module 'lerobot_policy_plato' has no attribute {name!r}")

@@ -40,3 +40,29 @@ def test_the_filter_drops_only_the_torchcodec_warning():
     assert not keep(record("'torchcodec' is not available in your platform, falling back to 'pyav' as a default decoder"))
     assert keep(record("'pyav' failed to decode a frame"))
     assert keep(record("Could not import third-party plugin: lerobot_policy_x", logging.ERROR))
+
+
+def test_in_lerobots_commands_the_warning_becomes_one_line_once():
+    """What the plugin installs for lerobot-train / lerobot-eval: the first warning shortened, repeats dropped."""
+    keep = ffmpeg.TorchcodecLoadWarningInOneLine().filter
+    traceback_warning = "Could not load libtorchcodec...\n'torchcodec' is installed but cannot be loaded (see the error above)."
+    first = logging.LogRecord("x", logging.WARNING, "", 0, traceback_warning, None, None)
+    assert keep(first)
+    assert "\n" not in first.getMessage() and "apt-get install ffmpeg" in first.getMessage()
+    assert not keep(logging.LogRecord("x", logging.WARNING, "", 0, traceback_warning, None, None))
+    assert keep(logging.LogRecord("x", logging.WARNING, "", 0, "'pyav' failed to decode a frame", None, None))
+
+
+def test_our_commands_drop_it_even_with_the_plugin_loaded():
+    """Both filters on LeRobot's logger (a plato command that imported the plugin): nothing gets through."""
+    logger = logging.getLogger(ffmpeg.LEROBOT_BACKEND_LOGGER)
+    before = list(logger.filters)
+    try:
+        ffmpeg.shorten_missing_ffmpeg()
+        ffmpeg.quiet_missing_ffmpeg()
+        ffmpeg.shorten_missing_ffmpeg()  # idempotent
+        assert len(logger.filters) - len(before) <= 2
+        record = logging.LogRecord("x", logging.WARNING, "", 0, "'torchcodec' is installed but cannot be loaded", None, None)
+        assert not logger.filter(record)
+    finally:
+        logger.filters[:] = before

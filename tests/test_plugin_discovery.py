@@ -27,3 +27,26 @@ def test_get_policy_class_finds_plato_after_registration(how):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     assert "unknown before: True" in done.stdout and "after: PlatoPolicy" in done.stdout, done.stdout + done.stderr[-2000:]
+
+
+EXPORTS = """
+import sys
+import lerobot_policy_plato
+lazy = [m for m in sys.modules if m.startswith("plato_lerobot.policies") and ".modeling_" in m]
+print("modeling modules after import:", lazy)
+from lerobot.policies.factory import get_policy_class
+from lerobot.configs import PreTrainedConfig
+for name in ("plato", "plato_pre", "plato_r", "play_lmp", "play_gcbc"):
+    policy, config = get_policy_class(name), PreTrainedConfig.get_choice_class(name)
+    assert getattr(lerobot_policy_plato, policy.__name__) is policy, name
+    assert getattr(lerobot_policy_plato, config.__name__) is config, name
+    assert policy.__name__ in lerobot_policy_plato.__all__ and config.__name__ in lerobot_policy_plato.__all__
+print("exports ok")
+"""
+
+
+def test_the_plugin_exports_every_policy_and_config_class_lazily():
+    """`from lerobot_policy_plato import PlatoPolicy`, as from LeRobot's own packages; no model built at import."""
+    done = subprocess.run([sys.executable, "-c", EXPORTS], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "modeling modules after import: []" in done.stdout and "exports ok" in done.stdout, done.stdout

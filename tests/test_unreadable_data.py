@@ -106,3 +106,18 @@ def test_policy_training_data_names_the_file(play, tmp_path):
     config = PreTrainedConfig.get_choice_class("plato")(device="cpu", push_to_hub=False)
     with pytest.raises(UnreadableDataError, match="data/chunk-000/file-000.parquet cannot be read"):
         make_policy(config, ds_meta=meta)
+
+
+def test_lerobot_train_names_the_file_after_its_traceback(play, tmp_path):
+    """LeRobot loads the dataset before our policy exists; the plugin's exit hook names the file and the fix."""
+    segmented = damaged_copy(play["segmented"], tmp_path / "segmented")
+    done = subprocess.run(
+        [str(Path(sys.executable).parent / "lerobot-train"), "--policy.type=plato", "--dataset.repo_id=local/segmented",
+         f"--dataset.root={segmented}", "--policy.device=cpu", "--policy.push_to_hub=false", "--steps=1",
+         "--batch_size=2", "--num_workers=0", f"--output_dir={tmp_path / 'train'}"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert done.returncode != 0
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("lerobot-train: dataset ") and f"{DATA_FILE} cannot be read" in last, done.stderr[-3000:]
+    assert "plato-segment --overwrite" in last

@@ -7,13 +7,18 @@ line; pyarrow, which the play samplers read with, says "Parquet magic bytes not 
 file at all. :func:`require_readable` reads each file's footer first (``pq.read_metadata``: the
 last few KB of each file, no rows), so ``plato-segment`` and the samplers can say which file is
 unreadable and how to fix it. A file damaged in its middle with its footer intact passes this
-check; pyarrow then reports it when the rows are read.
+check; pyarrow then reports it when the rows are read. In LeRobot's own commands, which load the
+dataset before our code runs, :func:`explain_unreadable_data_at_exit` adds the same line after
+LeRobot's traceback.
 """
 
 from __future__ import annotations
 
 import json
+import sys
+import traceback
 from pathlib import Path
+from types import TracebackType
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -83,3 +88,36 @@ def require_readable(root: Path | str) -> None:
     problem = readable_problem(root)
     if problem:
         raise UnreadableDataError(problem)
+
+
+def _dataset_root_in(trace: TracebackType | None) -> Path | None:
+    """The root of the innermost LeRobot dataset object whose method was running when the error rose."""
+    root = None
+    for frame, _ in traceback.walk_tb(trace):
+        owner = frame.f_locals.get("self")
+        if type(owner).__name__.startswith("LeRobotDataset") and getattr(owner, "root", None) is not None:
+            root = Path(owner.root)
+    return root
+
+
+def explain_unreadable_data_at_exit() -> None:
+    """In LeRobot's own commands, name the unreadable file and the fix after the traceback.
+
+    ``lerobot-train`` loads the dataset before any of our code runs, so a damaged file ends in the
+    ``datasets`` library's ``DatasetGenerationError``. This chains ``sys.excepthook``: LeRobot's
+    traceback is printed as before, then, when the dataset being loaded has a file whose footer does
+    not read, one line with :func:`unreadable_message`. Any other error passes through unchanged.
+    """
+    previous = sys.excepthook
+    if getattr(previous, "names_unreadable_data", False):
+        return
+
+    def hook(kind, error, trace):
+        previous(kind, error, trace)
+        root = _dataset_root_in(trace)
+        problem = readable_problem(root) if root is not None and root.is_dir() else None
+        if problem:
+            print(f"\n{Path(sys.argv[0]).name}: {problem}", file=sys.stderr)
+
+    hook.names_unreadable_data = True
+    sys.excepthook = hook

@@ -22,7 +22,7 @@ import torch
 import lerobot_policy_plato  # noqa: F401  (registers the policy types, as LeRobot's CLIs do)
 from lerobot.configs import FeatureType, PolicyFeature, PreTrainedConfig
 from lerobot.datasets import LeRobotDatasetMetadata
-from lerobot.policies.factory import get_policy_class, make_policy
+from lerobot.policies.factory import get_policy_class, make_policy, make_pre_post_processors
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.sampler import NotSegmentedError
 
@@ -211,15 +211,28 @@ def test_dataset_and_policy_shapes_must_agree(play):
         get_policy_class("plato")(config, dataset_meta=metadata(play))
 
 
-def test_training_normalises_like_the_preprocessor(play):
-    """A drawn goal equals that frame's object state normalised with the *goal* statistics."""
+@pytest.mark.parametrize("goal_statistics", ["object_state", "goal"])
+def test_training_normalises_like_the_preprocessor(play, goal_statistics):
+    """Training goals and the saved preprocessor's goals use the same statistics: the object state's
+    by default (as the released code), ``observation.goal``'s with ``goal_statistics="goal"``."""
     meta = metadata(play)
-    policy = make_policy(PreTrainedConfig.get_choice_class("plato")(device="cpu"), ds_meta=meta)
-    stats = meta.stats[OBS_GOAL]
+    config = PreTrainedConfig.get_choice_class("plato")(device="cpu", goal_statistics=goal_statistics)
+    policy = make_policy(config, ds_meta=meta)
+    stats = meta.stats[OBS_GOAL if goal_statistics == "goal" else OBS_ENV_STATE]
     raw = policy.frames.tensors[OBS_ENV_STATE] * torch.as_tensor(meta.stats[OBS_ENV_STATE]["std"] + 1e-8).float()
     raw = raw + torch.as_tensor(meta.stats[OBS_ENV_STATE]["mean"]).float()
     expected = (raw - torch.as_tensor(stats["mean"]).float()) / (torch.as_tensor(stats["std"]).float() + 1e-8)
     torch.testing.assert_close(policy.frames.tensors[OBS_GOAL], expected, atol=1e-4, rtol=1e-4)
+    preprocessor, _ = make_pre_post_processors(config, dataset_stats=meta.stats)
+    frame = {OBS_STATE: torch.zeros(1, config.robot_dim), OBS_ENV_STATE: raw[:1], OBS_GOAL: raw[:1]}
+    processed = preprocessor(frame)
+    torch.testing.assert_close(processed[OBS_GOAL], expected[:1], atol=1e-4, rtol=1e-4)
+    assert (goal_statistics == "object_state") == torch.allclose(processed[OBS_GOAL], processed[OBS_ENV_STATE])
+
+
+def test_goal_statistics_must_be_known():
+    with pytest.raises(ValueError, match="goal_statistics must be one of"):
+        PreTrainedConfig.get_choice_class("plato")(device="cpu", goal_statistics="episode")
 
 
 def test_changepoints_are_where_the_action_changes_or_an_episode_starts():

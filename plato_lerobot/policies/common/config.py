@@ -16,6 +16,7 @@ from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 
 REQUIRED_INPUTS = (OBS_STATE, OBS_ENV_STATE, OBS_GOAL)
 WINDOW_SAMPLING_MODES = ("released_code", "uniform")
+GOAL_STATISTICS = ("object_state", "goal")  # PlayConfig.goal_statistics
 GOAL_MODES = ("paper", "released_code")
 
 
@@ -52,6 +53,13 @@ class PlayConfig(PreTrainedConfig):
             the scene are the changepoints (keyframe weighting, Wen et al., ICML 2021). 1 is the
             released code's plain mean; the default 30 and its ablation are in docs/notes.md ("The
             copycat problem").
+        goal_statistics: whose statistics normalise the goal. ``object_state`` (default, as the
+            released code): ``observation.environment_state``'s, since a goal is an object state;
+            ``goal``: ``observation.goal``'s own, i.e. those of the post-interaction states
+            plato-segment writes. In the 3D worlds those states are nearly at rest, so their
+            velocity entries have standard deviations 20-50x smaller than the play's, and the goals
+            the samplers draw (object states anywhere in the play) reach 100 standard deviations:
+            PLATO's KL then blew up (docs/training.md, "Goal statistics").
         windows_per_frame: training windows drawn for each frame that LeRobot's DataLoader delivers;
             the networks see ``batch_size x windows_per_frame`` windows (the learning rate goes with
             that number). LeRobot loads every column of every frame of a batch while the policy only
@@ -76,6 +84,7 @@ class PlayConfig(PreTrainedConfig):
     masked_policy_inputs: list[str] = field(default_factory=list)
     masked_input_dropout: float = 0.0
     changepoint_weight: float = 30.0
+    goal_statistics: str = "object_state"
     windows_per_frame: int = 1
 
     normalization_mapping: dict[str, NormalizationMode] = field(
@@ -104,6 +113,8 @@ class PlayConfig(PreTrainedConfig):
             raise ValueError(f"changepoint_weight must be > 0, got {self.changepoint_weight}.")
         if not 0.0 <= self.masked_input_dropout < 1.0:
             raise ValueError(f"masked_input_dropout must be in [0, 1), got {self.masked_input_dropout}.")
+        if self.goal_statistics not in GOAL_STATISTICS:
+            raise ValueError(f"goal_statistics must be one of {GOAL_STATISTICS}, got {self.goal_statistics!r}.")
         if self.window_sampling not in WINDOW_SAMPLING_MODES:
             raise ValueError(f"window_sampling must be one of {WINDOW_SAMPLING_MODES}, got {self.window_sampling!r}.")
 

@@ -27,6 +27,7 @@ from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.batching import NormalisedFrames, Windows
 from plato_lerobot.policies.common.config import PlayConfig
 from plato_lerobot.policies.common.networks import PosteriorEncoder, PriorEncoder, RecurrentPolicy, kl_per_sample
+from plato_lerobot.policies.common.processing import goal_normalising_stats
 from plato_lerobot.policies.common.sampler import PlayFrames, require_segmented
 
 
@@ -106,7 +107,8 @@ class PlayPolicy(PreTrainedPolicy):
         """Read the segmented dataset on disk and make the sampler (never part of a checkpoint)."""
         flush_subnormals()
         frames = PlayFrames.from_root(dataset_meta.root, dataset_meta.features, dataset_meta.repo_id)
-        stats = dataset_stats if dataset_stats is not None else dataset_meta.stats
+        stats = goal_normalising_stats(dataset_stats if dataset_stats is not None else dataset_meta.stats,
+                                       self.config.goal_statistics)
         self.config.goal_names = dataset_meta.features.get(OBS_GOAL, {}).get("names")
         self.config.robot_names = dataset_meta.features[OBS_STATE].get("names")
         self.config.object_names = dataset_meta.features[OBS_ENV_STATE].get("names")

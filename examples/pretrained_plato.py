@@ -3,11 +3,15 @@
 #
 # What a researcher does first with a checkpoint: load it with LeRobot's `from_pretrained` and its
 # processors, roll it out on a few Block2D tasks, look at success and a GIF of an episode, and plot
-# the prior's latent plans for a few goals.
+# the prior's latent plans for a few goals. Every method of the package runs here: `plato`
+# (`plato_pre`, `plato_r`), `play_lmp`, `play_gcbc`, and LeRobot's ACT / Diffusion Policy with a
+# goal, `gc_act` / `gc_diffusion` (the latent plot is for the latent-plan methods only).
 #
 # `CHECKPOINT` is a local `pretrained_model` folder (e.g. the one `make demo` trains:
 # `outputs/demo/runs/plato/seed0/train/checkpoints/last/pretrained_model`) or a Hub id
 # (`user/plato_block2d`). Set it here or with the environment variable `PLATO_CHECKPOINT`.
+# The policy type is read from the checkpoint's `config.json`; `PLATO_POLICY_TYPE` (e.g. `gc_act`)
+# states it instead, and a checkpoint of another type is refused.
 # This file is also a plain script (`python examples/pretrained_plato.py`), which the tests run;
 # `examples/pretrained_plato.ipynb` holds the same cells.
 
@@ -30,6 +34,7 @@ import plato_lerobot  # noqa: F401  registers the policies, plato/Block2D-v0 and
 from plato_lerobot import features as F
 
 CHECKPOINT = os.environ.get("PLATO_CHECKPOINT", "outputs/demo/runs/plato/seed0/train/checkpoints/last/pretrained_model")
+POLICY_TYPE = os.environ.get("PLATO_POLICY_TYPE")  # None: the type in the checkpoint's config.json
 TASKS = os.environ.get("PLATO_TASKS", "push_left,push_right,lift,tip").split(",")
 EPISODES = int(os.environ.get("PLATO_EPISODES", "5"))
 OUT = Path(os.environ.get("PLATO_EXAMPLE_OUT", "outputs/example"))
@@ -38,26 +43,32 @@ torch.set_num_threads(1)
 
 # %% [markdown]
 # ## Load the policy and its processors
-# The policy type (`plato`, `play_lmp`, ...) is read from the checkpoint's `config.json`; the
-# pre-processor normalises observations with the training statistics, the post-processor
-# un-normalises the waypoint action.
+# The policy type (`plato`, `play_lmp`, `gc_act`, ...) is read from the checkpoint's `config.json`;
+# the pre-processor normalises observations with the training statistics (for `gc_*` it then
+# appends the goal to the object state, as in training), the post-processor un-normalises the
+# waypoint action.
 
 # %%
 config = PreTrainedConfig.from_pretrained(CHECKPOINT)
+if POLICY_TYPE is not None and POLICY_TYPE != config.type:
+    raise SystemExit(f"{CHECKPOINT} holds a '{config.type}' policy, not '{POLICY_TYPE}'")
 policy = get_policy_class(config.type).from_pretrained(CHECKPOINT)
 policy.config.device = "cpu"
 policy.to("cpu").eval()
 preprocess, postprocess = make_pre_post_processors(
     policy.config, pretrained_path=CHECKPOINT, preprocessor_overrides={"device_processor": {"device": "cpu"}}
 )
-print(f"{config.type}: {sum(p.numel() for p in policy.parameters()):,} parameters, horizon {config.horizon}")
+chunk = {"gc_act": ("chunk_size", "n_action_steps"), "gc_diffusion": ("horizon", "n_action_steps")}.get(
+    config.type, ("horizon", "replan_horizon"))
+print(f"{config.type}: {sum(p.numel() for p in policy.parameters()):,} parameters, "
+      + ", ".join(f"{name} {getattr(config, name)}" for name in chunk))
 
 
 # %% [markdown]
 # ## Roll out
 # Observations are used exactly as the world returns them: unbatched arrays, the goal included
-# (`observation.goal`); the pre-processor batches state and object state and the policy broadcasts
-# the 1-D goal itself.
+# (`observation.goal`); the pre-processor batches state and object state and the 1-D goal is
+# broadcast (by the policy, or by the `gc_*` goal step).
 
 
 # %%
@@ -115,18 +126,19 @@ except ImportError:
 
 # %%
 latents, labels = [], []
-for task in TASKS:
+for task in TASKS if getattr(policy, "latent_dim", 0) and hasattr(policy, "prior") else []:
     env = gym.make("plato/Block2D-v0", task=task, render_mode=None)
     for seed in range(max(EPISODES, 8)):
         obs, _ = env.reset(seed=1000 + seed)
         batch = preprocess(to_policy(obs))
         robot, objects = batch[F.OBS_STATE], batch[F.OBS_ENV_STATE]
         goal = batch[F.OBS_GOAL].reshape(1, -1)
-        if getattr(policy, "latent_dim", 0):
-            with torch.no_grad():
-                latents.append(policy.prior(policy.prior_input(robot, objects, goal)).mean[0].numpy())
-            labels.append(task)
+        with torch.no_grad():
+            latents.append(policy.prior(policy.prior_input(robot, objects, goal)).mean[0].numpy())
+        labels.append(task)
     env.close()
+if not latents:
+    print(f"{config.type} has no latent plan: nothing to plot")
 
 if latents:
     z = np.stack(latents)

@@ -6,7 +6,7 @@
     plato-benchmark --world block2d --preset paper --output outputs/bench_paper --device cuda
 
 Budgets override the preset: --steps, --batch-size, --hours-of-play, --episodes-per-task, --seeds 0 1 2,
---methods plato play_lmp play_gcbc plato_pre plato_r. Rerunning the same command skips every
+--methods plato play_lmp play_gcbc plato_pre plato_r gc_act gc_diffusion. Rerunning the same command skips every
 finished stage (data, each training, each evaluation) and resumes an interrupted training.
 """
 

@@ -14,7 +14,11 @@ from dataclasses import dataclass, replace
 
 from plato_lerobot.envs.registry import WORLDS as REGISTRY
 
-METHODS = ("plato", "play_lmp", "play_gcbc", "plato_pre", "plato_r")
+# The play methods (our recurrent policies with their own window sampler) and LeRobot's ACT /
+# Diffusion Policy with a goal (gc_*, docs/benchmark.md "Goal-conditioned ACT and Diffusion Policy").
+PLAY_METHODS = ("plato", "play_lmp", "play_gcbc", "plato_pre", "plato_r")
+GC_METHODS = ("gc_act", "gc_diffusion")
+METHODS = PLAY_METHODS + GC_METHODS
 DEFAULT_METHODS = ("plato", "play_lmp", "play_gcbc")
 METHOD_NAMES = {
     "plato": "PLATO",
@@ -22,6 +26,8 @@ METHOD_NAMES = {
     "plato_r": "PLATO-R",
     "play_lmp": "Play-LMP",
     "play_gcbc": "Play-GCBC",
+    "gc_act": "GC-ACT",
+    "gc_diffusion": "GC-Diffusion",
 }
 
 
@@ -34,11 +40,11 @@ class Preset:
     heldout_hours: float  # held-out play for the latent t-SNE (a different recording seed)
     steps: int | None
     batch_size: int | None
-    optimizer_lr: float | None  # None: the world's config (the paper's 4e-4 at batch 1024)
+    optimizer_lr: float | None  # play methods; None: the world's config (the paper's 4e-4 at batch 1024); gc_*: their own
     episodes_per_task: int
     seeds: tuple[int, ...]
     methods: tuple[str, ...] = DEFAULT_METHODS
-    windows_per_frame: int = 1  # --policy.windows_per_frame: the networks see batch_size x this many windows
+    windows_per_frame: int = 1  # --policy.windows_per_frame (play methods): the networks see batch_size x this many windows
     eval_batch_size: int = 10
     device: str = "cpu"
     record_workers: int = 1
@@ -71,7 +77,7 @@ PRESETS: dict[str, Preset] = {
     ),
     "paper": Preset(
         "paper", hours_of_play=15.0, heldout_hours=0.5, steps=None, batch_size=None, optimizer_lr=None, episodes_per_task=100,
-        seeds=(0, 1, 2), methods=METHODS, eval_batch_size=50, device="cuda", record_workers=8, num_workers=4,
+        seeds=(0, 1, 2), methods=PLAY_METHODS, eval_batch_size=50, device="cuda", record_workers=8, num_workers=4,
         log_freq=200, tsne_points=500, diagnose_episodes=20,
         description="the paper's scale (15 h scripted play, batch 1024 x 100k steps, 5 methods x 3 seeds), for a GPU",
     ),

@@ -28,7 +28,7 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from plato_lerobot.benchmark.presets import WORLDS, Preset
+from plato_lerobot.benchmark.presets import PLAY_METHODS, WORLDS, Preset
 from plato_lerobot.datasets.record import SHARDS_DIR
 
 BIN = Path(sys.executable).parent
@@ -193,14 +193,24 @@ class Benchmark:
         return (self.preset.steps or steps), (self.preset.batch_size or batch)
 
     def policy_flags(self, method: str) -> list[str]:
-        """The world's config for ``method`` with the preset's learning rate, as ``--policy.*`` flags."""
+        """The world's config for ``method`` with the preset's learning rate, as ``--policy.*`` flags.
+
+        The preset's learning rate and windows per frame are tuned for the play methods; ACT and
+        Diffusion Policy (gc_*) keep their own (LeRobot's loader delivers their chunks).
+        """
         flags = policy_overrides(self.world, method, self.preset.device)
+        if method not in PLAY_METHODS:
+            return flags
         if self.preset.optimizer_lr is not None:
             flags = [f for f in flags if not f.startswith("--policy.optimizer_lr=")]
             flags.append(f"--policy.optimizer_lr={self.preset.optimizer_lr}")
         if self.preset.windows_per_frame > 1:
             flags.append(f"--policy.windows_per_frame={self.preset.windows_per_frame}")
         return flags
+
+    def windows_per_frame(self, method: str) -> int:
+        """Training samples per loaded frame: the preset's for the play methods, 1 for gc_* (one chunk per frame)."""
+        return self.preset.windows_per_frame if method in PLAY_METHODS else 1
 
     def train(self, key: RunKey, dataset: tuple[Path, str]) -> dict:
         run = self.run_dir(key)
@@ -234,10 +244,11 @@ class Benchmark:
         log_name = f"train_{key.method}_seed{key.seed}"
         text, seconds = self.execute(f"train {key.name}", args, log_name, progress=True)
         l1 = [float(m["l1"]) for line in text.splitlines() if (m := L1_LINE.search(line))]
+        windows = self.windows_per_frame(key.method)
         result = {"method": key.method, "seed": key.seed, "steps": steps, "batch_size": batch,
                   "train_s": seconds, "resumed": resumed, "policy_flags": self.policy_flags(key.method),
-                  "windows_per_frame": self.preset.windows_per_frame, "final_l1": l1[-1] if l1 else None,
-                  **throughput(text, batch * self.preset.windows_per_frame, steps, seconds)}
+                  "windows_per_frame": windows, "final_l1": l1[-1] if l1 else None,
+                  **throughput(text, batch * windows, steps, seconds)}
         write_json(done, result)
         self.say(f"    done in {seconds:.0f} s, {result['samples_per_s']:.0f} samples/s")
         return result
@@ -288,9 +299,10 @@ class Benchmark:
 
     def diagnose(self, key: RunKey) -> dict | None:
         """plato-diagnose on the run's checkpoint: success with the prior's and the posterior's z and the
-        ego's speed against the goal demos' (worlds with diagnostics only; the preset's episodes)."""
+        ego's speed against the goal demos' (worlds with diagnostics only; the preset's episodes; the
+        play methods only: gc_* have no prior)."""
         episodes = self.preset.diagnose_episodes
-        if not episodes or not WORLDS[self.world].get("diagnostics"):
+        if not episodes or not WORLDS[self.world].get("diagnostics") or key.method not in PLAY_METHODS:
             return None
         run = self.run_dir(key)
         done = run / "diagnose.json"

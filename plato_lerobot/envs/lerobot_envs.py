@@ -8,6 +8,11 @@ and maps the observation keys with ``features_map``: ``agent_pos`` -> ``observat
 ``--env.task`` takes one task, a comma-separated list, or ``all``: several tasks become one
 LeRobot task group each (``{task: {0: VectorEnv}}``), so a single ``lerobot-eval`` call reports
 success per task in ``eval_info.json`` (``per_group``).
+
+``--env.object_noise_std=S`` adds Gaussian noise of std S (the world's units: pixels / radians in
+Block2D, metres / radians in 3D) to the object state the policy observes
+(``environment_state``), drawn from the env's ``np_random`` at every reset and step; the world
+itself, its goal and its success check see the true state (:class:`ObjectStateNoise`).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import importlib
 from dataclasses import dataclass, field
 
 import gymnasium as gym
+import numpy as np
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
@@ -38,12 +44,40 @@ def _features_map() -> dict[str, str]:
     return {F.ACTION: F.ACTION, **F.ENV_TO_DATASET_KEY}
 
 
+class ObjectStateNoise(gym.ObservationWrapper):
+    """Observation noise on the object state: ``environment_state + N(0, std^2)`` from the env's ``np_random``.
+
+    Only the observation is perturbed (robot state and goal are not); ``std <= 0`` returns the
+    world's observation unchanged and draws nothing, so the env's random stream is untouched.
+    """
+
+    def __init__(self, env: gym.Env, std: float):
+        super().__init__(env)
+        if std < 0:
+            raise ValueError(f"object_noise_std must be >= 0, got {std}.")
+        self.std = float(std)
+
+    def observation(self, observation: dict) -> dict:
+        if self.std <= 0.0:
+            return observation
+        observation = dict(observation)
+        objects = np.asarray(observation[F.ENV_ENVIRONMENT_STATE])
+        noise = self.np_random.normal(0.0, self.std, size=objects.shape)
+        observation[F.ENV_ENVIRONMENT_STATE] = (objects + noise).astype(objects.dtype)
+        return observation
+
+
 @dataclass
 class PlatoEnvConfig(EnvConfig):
-    """What every PLATO world shares: task selection, several tasks per call, the gym kwargs."""
+    """What every PLATO world shares: task selection, several tasks per call, the gym kwargs.
+
+    ``object_noise_std``: std of Gaussian noise on the observed object state, in the world's units
+    (0: none; :class:`ObjectStateNoise`).
+    """
 
     episode_length: int = 200  # upper bound only: a task episode ends at its goal demo's length + 50
     render_size: int = 200
+    object_noise_std: float = 0.0
 
     world = ""  # registry name (a class attribute, not a config field)
 
@@ -88,13 +122,19 @@ class PlatoEnvConfig(EnvConfig):
     def gym_kwargs(self) -> dict:
         return self.gym_kwargs_for(self.task_names()[0])
 
+    def make_task_env(self, task: str) -> gym.Env:
+        """One env of ``task`` as lerobot-eval runs it, with the object-state noise when asked for."""
+        env = gym.make(self.gym_id, disable_env_checker=True, **self.gym_kwargs_for(task))
+        return ObjectStateNoise(env, self.object_noise_std) if self.object_noise_std > 0 else env
+
     def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, gym.vector.VectorEnv]]:
         vector_env = gym.vector.AsyncVectorEnv if (use_async_envs and n_envs > 1) else gym.vector.SyncVectorEnv
         extra = {"context": "forkserver"} if vector_env is gym.vector.AsyncVectorEnv else {}
         envs = {}
+        if self.object_noise_std < 0:
+            raise ValueError(f"--env.object_noise_std must be >= 0, got {self.object_noise_std}.")
         for task in self.task_names():
-            kwargs = self.gym_kwargs_for(task)
-            make = lambda kwargs=kwargs: gym.make(self.gym_id, disable_env_checker=True, **kwargs)  # noqa: E731
+            make = lambda task=task: self.make_task_env(task)  # noqa: E731
             envs[task] = {0: vector_env([make] * n_envs, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **extra)}
         return envs
 

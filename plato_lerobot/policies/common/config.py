@@ -13,6 +13,7 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.noise import DEFAULT_NOISE_KEYS, check_noise_options
 
 REQUIRED_INPUTS = (OBS_STATE, OBS_ENV_STATE, OBS_GOAL)
 WINDOW_SAMPLING_MODES = ("released_code", "uniform")
@@ -58,6 +59,13 @@ class PlayConfig(PreTrainedConfig):
             uses the frames' indices as seeds, which costs 17-36 % of a step on one core at batch
             128; ``--batch_size=16 --policy.windows_per_frame=8`` draws 128 windows per step for an
             eighth of the loading (docs/training.md).
+        state_noise_std: std of Gaussian noise added to the normalised ``state_noise_keys`` of every
+            training window (all its frames, the encoders' inputs included; the action targets never),
+            in units of each entry's dataset std (MEAN_STD); 0 (default) disables it. Training only
+            (:mod:`plato_lerobot.policies.common.noise`; the world-side counterpart is
+            ``--env.object_noise_std``).
+        state_noise_keys: which of ``observation.state``, ``observation.environment_state`` and
+            ``observation.goal`` get the noise (default: robot and object state).
         optimizer_*: Adam as in the released trainer (docs/reference.md, 'Optimisation'): lr 2e-4/512
             per sample, i.e. 4e-4 at batch 1024. They are policy fields because lerobot-train ignores
             ``--optimizer.*`` while ``use_policy_training_preset`` is true (the default); scale the lr with
@@ -77,6 +85,8 @@ class PlayConfig(PreTrainedConfig):
     masked_input_dropout: float = 0.0
     changepoint_weight: float = 30.0
     windows_per_frame: int = 1
+    state_noise_std: float = 0.0
+    state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
 
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
@@ -106,6 +116,7 @@ class PlayConfig(PreTrainedConfig):
             raise ValueError(f"masked_input_dropout must be in [0, 1), got {self.masked_input_dropout}.")
         if self.window_sampling not in WINDOW_SAMPLING_MODES:
             raise ValueError(f"window_sampling must be one of {WINDOW_SAMPLING_MODES}, got {self.window_sampling!r}.")
+        check_noise_options(self.state_noise_std, self.state_noise_keys)
 
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(

@@ -16,7 +16,7 @@ the prior sees; everything else is here:
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -27,6 +27,7 @@ from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.batching import NormalisedFrames, Windows
 from plato_lerobot.policies.common.config import PlayConfig
 from plato_lerobot.policies.common.networks import PosteriorEncoder, PriorEncoder, RecurrentPolicy, kl_per_sample
+from plato_lerobot.policies.common.noise import gaussian
 from plato_lerobot.policies.common.sampler import PlayFrames, require_segmented
 
 
@@ -130,6 +131,9 @@ class PlayPolicy(PreTrainedPolicy):
         rng = self._batch_rng(anchors)
         sample = self.draw(rng, batch_size)
         sample.rng = rng
+        if self.config.state_noise_std > 0.0 and self.config.state_noise_keys:
+            sample.main = self.noisy(sample.main, rng)
+            sample.pre = None if sample.pre is None else self.noisy(sample.pre, rng)
         if self.latent_dim:
             noise = rng.standard_normal((batch_size, self.latent_dim), dtype=np.float32)
             sample.noise = torch.from_numpy(noise).to(sample.main.goal.device)
@@ -139,6 +143,13 @@ class PlayPolicy(PreTrainedPolicy):
         if reduction == "none":
             return per_sample, info
         return per_sample.mean(), info
+
+    def noisy(self, windows: Windows, rng: np.random.Generator) -> Windows:
+        """``windows`` with Gaussian noise (``state_noise_std``) on the normalised ``state_noise_keys``."""
+        std, keys = self.config.state_noise_std, self.config.state_noise_keys
+        parts = {OBS_STATE: windows.robot, OBS_ENV_STATE: windows.objects, OBS_GOAL: windows.goal}
+        parts = {key: value + gaussian(value, std, rng) if key in keys else value for key, value in parts.items()}
+        return replace(windows, robot=parts[OBS_STATE], objects=parts[OBS_ENV_STATE], goal=parts[OBS_GOAL])
 
     def loss(self, sample: TrainingSample) -> tuple[Tensor, dict]:
         """Per-sample L1(main) [+ alpha L1(pre)] [+ beta KL] (docs/reference.md, 'Losses'), and loggable parts."""

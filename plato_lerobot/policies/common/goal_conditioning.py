@@ -1,0 +1,192 @@
+"""What ``gc_act`` and ``gc_diffusion`` add to LeRobot's own ACT and Diffusion Policy: a goal.
+
+Both LeRobot policies read ``observation.state`` and ``observation.environment_state`` (and
+images); neither has a goal input. Here the goal reaches them as part of the object state:
+
+* :class:`AppendGoalStep`, a processor step after normalisation, replaces
+  ``observation.environment_state`` (o entries) by ``[environment_state, goal]`` (o + g) and drops
+  ``observation.goal``. It is saved in the checkpoint's ``policy_preprocessor.json``, so
+  ``lerobot-train`` (the segmented dataset's ``observation.goal`` column) and ``lerobot-eval`` /
+  a notebook (the world's ``goal`` observation) feed the network the same way, and the dataset is
+  not copied. Goal and object state keep their own statistics (``observation.goal`` is a STATE
+  feature, the object state ENV).
+* ``GoalConditioning`` (config mixin, :mod:`.goal_config`) keeps ``input_features`` as the dataset has them
+  (what the processors normalise) and reports ``env_state_feature`` with the width o + g: the
+  property both LeRobot models read to size their object-state input layer.
+* :class:`GoalConditionedTraining` (policy mixin) chooses the *training* goal
+  (``goal_source``) and adds the optional training noise (:mod:`.noise`) before LeRobot's
+  ``forward``.
+
+Training goal (``--policy.goal_source``):
+
+* ``hindsight`` (default): Play-GCBC's relabelling rule. Play-GCBC trains on H-step windows
+  (H = 20 in Block2D) with the window's last frame as goal, so a frame at window position j
+  (0 <= j <= H - 2) is trained toward the state H - 1 - j steps later. Here the anchor frame t
+  gets the object state of frame ``min(t + k, last frame of its episode)`` with k uniform in
+  ``[1, hindsight_horizon - 1]``: the same distribution of goal offsets, so the comparison with
+  Play-GCBC isolates the architecture (chunked transformer / diffusion against a GRU). The
+  policy reads the offsets from the dataset's parquet files (episode bounds and object states
+  only) when lerobot-train builds it; nothing of it is saved.
+* ``dataset``: the segmented dataset's ``observation.goal`` column as it is (``plato-segment``:
+  frames of an interaction get a state from its post-interaction, PLATO's paper goal; other
+  frames their episode's last frame, often hundreds of steps away).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import torch
+from lerobot.configs import PipelineFeatureType, PolicyFeature
+from lerobot.processor import (
+    NormalizerProcessorStep,
+    ObservationProcessorStep,
+    ProcessorStepRegistry,
+    TransitionKey,
+    create_transition,
+)
+from torch import Tensor
+
+from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.noise import gaussian
+
+
+@ProcessorStepRegistry.register(name="plato_append_goal_to_environment_state")
+@dataclass
+class AppendGoalStep(ObservationProcessorStep):
+    """``observation.environment_state`` <- ``[environment_state, goal]``; ``observation.goal`` removed.
+
+    A goal with fewer dimensions than the object state (a single world's 1-D goal next to a
+    batched object state, as LeRobot's batch step leaves it) is broadcast over the leading ones.
+    """
+
+    goal_key: str = OBS_GOAL
+    env_key: str = OBS_ENV_STATE
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        if self.goal_key not in observation:
+            raise KeyError(
+                f"a goal-conditioned policy needs '{self.goal_key}' in the observation (a segmented dataset's "
+                f"column, or a PLATO world's 'goal' observation); got {sorted(observation)}."
+            )
+        if self.env_key not in observation:
+            raise KeyError(f"a goal-conditioned policy needs '{self.env_key}' in the observation.")
+        goal = torch.as_tensor(observation.pop(self.goal_key))
+        objects = torch.as_tensor(observation[self.env_key])
+        goal = goal.to(device=objects.device, dtype=objects.dtype)
+        if goal.dim() < objects.dim():
+            goal = goal.expand(*objects.shape[:-1], goal.shape[-1])
+        observation[self.env_key] = torch.cat([objects, goal], dim=-1)
+        return observation
+
+    def get_config(self) -> dict[str, Any]:
+        return {"goal_key": self.goal_key, "env_key": self.env_key}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        observation = dict(features.get(PipelineFeatureType.OBSERVATION, {}))
+        goal, objects = observation.pop(self.goal_key, None), observation.get(self.env_key)
+        if goal is not None and objects is not None:
+            observation[self.env_key] = PolicyFeature(objects.type, (objects.shape[0] + goal.shape[0],))
+        return {**features, PipelineFeatureType.OBSERVATION: observation}
+
+
+class HindsightGoals:
+    """The object state of every frame, normalised as a goal, and each frame's episode end (by global index)."""
+
+    def __init__(self, root: Path | str, config, stats: dict):
+        files = sorted(Path(root).glob("data/*/*.parquet"))
+        if not files:
+            raise FileNotFoundError(f"no data/*/*.parquet under {root}: is the dataset downloaded?")
+        table = pa.concat_tables(pq.read_table(f, columns=["index", "episode_index", OBS_ENV_STATE]) for f in files)
+        table = table.sort_by("index")
+        index = table.column("index").to_numpy()
+        if not np.array_equal(index, np.arange(len(index))):
+            raise ValueError(f"dataset {root}: frame 'index' is not 0..N-1 in the parquet files.")
+        episode = table.column("episode_index").to_numpy()
+        starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
+        ends = np.r_[starts[1:], len(episode)] - 1
+        self.last = np.repeat(ends, np.diff(np.r_[starts, len(episode)])).astype(np.int64)
+        column = table.column(OBS_ENV_STATE).combine_chunks()
+        objects = column.flatten().to_numpy().reshape(len(column), -1).astype(np.float32)
+        step = NormalizerProcessorStep(features={OBS_GOAL: config.input_features[OBS_GOAL]},
+                                       norm_map=config.normalization_mapping, stats=stats)
+        out = step(create_transition(observation={OBS_GOAL: torch.from_numpy(objects)}))
+        self.goals = out[TransitionKey.OBSERVATION][OBS_GOAL]
+        self.horizon = config.hindsight_horizon
+
+    def draw(self, anchors: np.ndarray, rng: np.random.Generator) -> Tensor:
+        """(B, g) normalised goals: frame min(t + k, episode end), k uniform in [1, H - 1]."""
+        ahead = rng.integers(1, self.horizon, size=len(anchors))
+        return self.goals[torch.from_numpy(np.minimum(anchors + ahead, self.last[anchors]))]
+
+
+class GoalConditionedTraining:
+    """Mixed into ``GCACTPolicy`` / ``GCDiffusionPolicy`` before LeRobot's class: the training goal and noise."""
+
+    def setup_goal_training(self, dataset_meta, dataset_stats) -> None:
+        self.hindsight: HindsightGoals | None = None
+        if dataset_meta is not None:
+            from plato_lerobot.policies.common.sampler import require_segmented
+
+            require_segmented(dataset_meta.features, dataset_meta.root, dataset_meta.repo_id)
+            if self.config.goal_source == "hindsight":
+                stats = dataset_stats if dataset_stats is not None else dataset_meta.stats
+                self.hindsight = HindsightGoals(dataset_meta.root, self.config, stats)
+        # lerobot-train seeds torch before making the policy: draws follow --seed.
+        self._seed = torch.initial_seed()
+        self._fallback_rng = np.random.default_rng(self._seed)
+
+    def goal_conditioned_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        """The training batch with the hindsight goal in place of the column's, and the noise."""
+        hindsight = self.config.goal_source == "hindsight"
+        noisy = self.config.state_noise_std > 0.0 and self.config.state_noise_keys
+        if not hindsight and not noisy:
+            return batch
+        anchors = batch.get("index")
+        if anchors is not None:
+            anchors = anchors.detach().cpu().numpy().reshape(-1).astype(np.int64)
+            rng = np.random.default_rng([self._seed, *anchors.tolist()])
+        else:
+            rng = self._fallback_rng
+        batch = dict(batch)
+        o = self.config.object_dim
+        state, objects = batch[OBS_STATE], batch[OBS_ENV_STATE].clone()
+        if hindsight:
+            if self.hindsight is None or anchors is None:
+                raise RuntimeError(
+                    f"{self.name} with goal_source=hindsight draws training goals from the dataset on disk: build "
+                    "it with dataset_meta (lerobot-train does) and batches with 'index', or use "
+                    "--policy.goal_source=dataset."
+                )
+            goal = self.hindsight.draw(anchors, rng).to(device=objects.device, dtype=objects.dtype)
+            while goal.dim() < objects.dim():  # diffusion: (B, n_obs_steps, o + g), one goal for all steps
+                goal = goal.unsqueeze(1)
+            objects[..., o:] = goal
+        if noisy:
+            std, keys = self.config.state_noise_std, self.config.state_noise_keys
+            if OBS_STATE in keys:
+                state = state + gaussian(state, std, rng)
+            if OBS_ENV_STATE in keys:
+                objects[..., :o] += gaussian(objects[..., :o], std, rng)
+            if OBS_GOAL in keys:
+                objects[..., o:] += gaussian(objects[..., o:], std, rng)
+        batch[OBS_STATE], batch[OBS_ENV_STATE] = state, objects
+        return batch
+
+
+def make_gc_pre_post_processors(config, dataset_stats: dict | None = None):
+    """LeRobot's default pair (rename -> batch -> device -> normalise) with :class:`AppendGoalStep` last."""
+    from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
+
+    s = make_default_policy_processor_steps(config, dataset_stats, normalizer_device=config.device)
+    return make_policy_processor_pipelines(
+        input_steps=[s.rename_observations, s.add_batch_dim, s.to_device, s.normalize, AppendGoalStep()],
+        output_steps=[s.unnormalize, s.to_cpu],
+    )

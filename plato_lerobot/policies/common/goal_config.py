@@ -1,0 +1,81 @@
+"""Config mixin of ``gc_act`` / ``gc_diffusion`` (light: imported when the plugin registers the types).
+
+The goal handling itself is described in :mod:`plato_lerobot.policies.common.goal_conditioning`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, PolicyFeature
+
+from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.noise import DEFAULT_NOISE_KEYS, check_noise_options
+
+GOAL_SOURCES = ("hindsight", "dataset")
+GC_INPUTS = (OBS_STATE, OBS_ENV_STATE, OBS_GOAL)
+
+
+@dataclass
+class GoalConditioning:
+    """Config fields and feature handling shared by ``gc_act`` and ``gc_diffusion`` (mixed in first).
+
+    Attributes:
+        goal_source: the training goal, ``hindsight`` (default: Play-GCBC's rule, a future object
+            state of the same episode) or ``dataset`` (the segmented dataset's ``observation.goal``
+            column). Evaluation always uses the world's goal. See the module docstring.
+        hindsight_horizon: H of the hindsight rule: the goal is k steps ahead, k uniform in [1, H - 1],
+            clipped to the episode's last frame. 20 = Play-GCBC's Block2D window.
+        state_noise_std: std of Gaussian noise added to the normalised ``state_noise_keys`` of each
+            training batch (:mod:`plato_lerobot.policies.common.noise`); 0 disables it.
+        state_noise_keys: which inputs get the noise: any of ``observation.state``,
+            ``observation.environment_state`` (the object part only) and ``observation.goal`` (the
+            appended goal part).
+    """
+
+    goal_source: str = "hindsight"
+    hindsight_horizon: int = 20
+    state_noise_std: float = 0.0
+    state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.goal_source not in GOAL_SOURCES:
+            raise ValueError(f"goal_source must be one of {GOAL_SOURCES}, got {self.goal_source!r}.")
+        if self.hindsight_horizon < 2:
+            raise ValueError(f"hindsight_horizon must be >= 2 (a goal at least 1 step ahead), got {self.hindsight_horizon}.")
+        check_noise_options(self.state_noise_std, self.state_noise_keys)
+
+    @property
+    def env_state_feature(self) -> PolicyFeature | None:
+        """What the network reads as object state: ``[environment_state, goal]`` (width o + g)."""
+        if not self.input_features or OBS_ENV_STATE not in self.input_features:
+            return None
+        objects, goal = self.input_features[OBS_ENV_STATE], self.input_features.get(OBS_GOAL)
+        width = objects.shape[0] + (goal.shape[0] if goal is not None else 0)
+        return PolicyFeature(FeatureType.ENV, (width,))
+
+    @property
+    def object_dim(self) -> int:
+        return self.input_features[OBS_ENV_STATE].shape[0]
+
+    def validate_features(self) -> None:
+        """Keep robot state, object state and goal (the segmented dataset's), then LeRobot's own checks."""
+        missing = [key for key in GC_INPUTS if key not in self.input_features]
+        if missing:
+            raise ValueError(
+                f"{type(self).__name__} needs the input features {list(GC_INPUTS)}; missing {missing}. Train on a "
+                f"segmented play dataset (plato-segment adds '{OBS_GOAL}'); for ACT / Diffusion without a goal use "
+                "--policy.type=act / diffusion (docs/training.md)."
+            )
+        if ACTION not in self.output_features:
+            raise ValueError(f"{type(self).__name__} needs the output feature '{ACTION}'.")
+        self.input_features = {key: self.input_features[key] for key in GC_INPUTS}
+        self.output_features = {ACTION: self.output_features[ACTION]}
+        goal, objects = self.input_features[OBS_GOAL].shape, self.input_features[OBS_ENV_STATE].shape
+        if goal != objects:
+            raise ValueError(
+                f"feature shapes mismatch: '{OBS_GOAL}' has shape {tuple(goal)} but '{OBS_ENV_STATE}' has "
+                f"{tuple(objects)}; the goal must be an object state."
+            )
+        super().validate_features()

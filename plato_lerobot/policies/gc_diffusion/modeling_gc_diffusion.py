@@ -1,0 +1,27 @@
+"""``gc_diffusion``: LeRobot's ``DiffusionPolicy``, trained toward a goal (inside the object state)."""
+
+# No postponed annotations here: LeRobot checks that __init__'s `config` annotation is the config class.
+from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+from torch import Tensor
+
+from plato_lerobot.policies.common.goal_conditioning import GoalConditionedTraining
+from plato_lerobot.policies.gc_diffusion.configuration_gc_diffusion import GCDiffusionConfig
+from plato_lerobot.policies.gc_diffusion.schedulers import schedulers_for_lerobot_diffusion
+
+
+class GCDiffusionPolicy(GoalConditionedTraining, DiffusionPolicy):
+    """Diffusion Policy unchanged (observation / action queues, U-Net); the training batch gets its goal first.
+
+    Without ``diffusers`` installed the noise scheduler is :mod:`.schedulers`' stand-in.
+    """
+
+    config_class = GCDiffusionConfig
+    name = "gc_diffusion"
+
+    def __init__(self, config: GCDiffusionConfig, dataset_stats=None, dataset_meta=None, **kwargs):
+        with schedulers_for_lerobot_diffusion():
+            super().__init__(config)
+        self.setup_goal_training(dataset_meta, dataset_stats)
+
+    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, None]:
+        return super().forward(self.goal_conditioned_batch(batch))

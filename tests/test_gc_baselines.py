@@ -235,9 +235,16 @@ def test_training_goal_and_noise_act_on_their_parts_only(play, policy_type):
 
     original = batch()
     same = policy(goal_source="dataset").goal_conditioned_batch(original)
-    assert same is original  # dataset goal, no noise: the batch LeRobot built, untouched
     zero = policy(goal_source="dataset", state_noise_std=0.0, state_noise_keys=[OBS_STATE, OBS_ENV_STATE, OBS_GOAL])
-    assert zero.goal_conditioned_batch(original) is original
+    if n_obs:  # the current frame's column goal for the whole observation window, nothing else changed
+        for out in (same, zero.goal_conditioned_batch(original)):
+            assert torch.equal(out[OBS_STATE], original[OBS_STATE])
+            assert torch.equal(out[OBS_ENV_STATE][:, -1], original[OBS_ENV_STATE][:, -1])
+            assert torch.equal(out[OBS_ENV_STATE][:, 0, :OBJECTS], original[OBS_ENV_STATE][:, 0, :OBJECTS])
+            assert torch.equal(out[OBS_ENV_STATE][:, 0, OBJECTS:], original[OBS_ENV_STATE][:, 1, OBJECTS:])
+        original[OBS_ENV_STATE][:, 0, OBJECTS:] = original[OBS_ENV_STATE][:, 1, OBJECTS:]
+    else:  # dataset goal, no noise: the batch LeRobot built, untouched
+        assert same is original and zero.goal_conditioned_batch(original) is original
     hindsight = policy().goal_conditioned_batch(batch())
     assert torch.equal(hindsight[OBS_STATE], original[OBS_STATE])
     assert torch.equal(hindsight[OBS_ENV_STATE][..., :OBJECTS], original[OBS_ENV_STATE][..., :OBJECTS])

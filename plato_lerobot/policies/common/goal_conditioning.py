@@ -29,7 +29,9 @@ Training goal (``--policy.goal_source``):
   only) when lerobot-train builds it; nothing of it is saved.
 * ``dataset``: the segmented dataset's ``observation.goal`` column as it is (``plato-segment``:
   frames of an interaction get a state from its post-interaction, PLATO's paper goal; other
-  frames their episode's last frame, often hundreds of steps away).
+  frames their episode's last frame, often hundreds of steps away). ``plato-segment`` draws one
+  goal per frame, so with Diffusion's two observation frames the current frame's goal is used for
+  both (a world's goal is constant over an episode).
 """
 
 from __future__ import annotations
@@ -147,7 +149,8 @@ class GoalConditionedTraining:
         """The training batch with the hindsight goal in place of the column's, and the noise."""
         hindsight = self.config.goal_source == "hindsight"
         noisy = self.config.state_noise_std > 0.0 and self.config.state_noise_keys
-        if not hindsight and not noisy:
+        window = batch[OBS_ENV_STATE].dim() == 3  # diffusion: (B, n_obs_steps, o + g)
+        if not hindsight and not noisy and not window:
             return batch
         anchors = batch.get("index")
         if anchors is not None:
@@ -169,6 +172,8 @@ class GoalConditionedTraining:
             while goal.dim() < objects.dim():  # diffusion: (B, n_obs_steps, o + g), one goal for all steps
                 goal = goal.unsqueeze(1)
             objects[..., o:] = goal
+        elif window:  # the dataset column draws a goal per frame: the current frame's for the whole window
+            objects[:, :, o:] = objects[:, -1:, o:]
         if noisy:
             std, keys = self.config.state_noise_std, self.config.state_noise_keys
             if OBS_STATE in keys:

@@ -20,6 +20,8 @@ import importlib
 import plato_lerobot  # noqa: F401  (registers the policy and env types)
 from plato_lerobot.datasets.ffmpeg import shorten_missing_ffmpeg
 from plato_lerobot.datasets.integrity import explain_unreadable_data_at_exit
+from plato_lerobot.policies.gc_act.configuration_gc_act import GCACTConfig
+from plato_lerobot.policies.gc_diffusion.configuration_gc_diffusion import GCDiffusionConfig
 from plato_lerobot.policies.play_gcbc.configuration_play_gcbc import PlayGCBCConfig
 from plato_lerobot.policies.play_lmp.configuration_play_lmp import PlayLMPConfig
 from plato_lerobot.policies.plato.configuration_plato import PlatoConfig, PlatoPreConfig, PlatoRConfig
@@ -33,9 +35,12 @@ _POLICIES = {
     "PlatoRPolicy": "plato_lerobot.policies.plato.modeling_plato",
     "PlayLMPPolicy": "plato_lerobot.policies.play_lmp.modeling_play_lmp",
     "PlayGCBCPolicy": "plato_lerobot.policies.play_gcbc.modeling_play_gcbc",
+    "GCACTPolicy": "plato_lerobot.policies.gc_act.modeling_gc_act",
+    "GCDiffusionPolicy": "plato_lerobot.policies.gc_diffusion.modeling_gc_diffusion",
 }
 
-__all__ = ["PlatoConfig", "PlatoPreConfig", "PlatoRConfig", "PlayLMPConfig", "PlayGCBCConfig", *_POLICIES]
+__all__ = ["PlatoConfig", "PlatoPreConfig", "PlatoRConfig", "PlayLMPConfig", "PlayGCBCConfig", "GCACTConfig",
+           "GCDiffusionConfig", *_POLICIES]
 
 
 def __getattr__(name: str):

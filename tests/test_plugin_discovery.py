@@ -36,7 +36,7 @@ lazy = [m for m in sys.modules if m.startswith("plato_lerobot.policies") and ".m
 print("modeling modules after import:", lazy)
 from lerobot.policies.factory import get_policy_class
 from lerobot.configs import PreTrainedConfig
-for name in ("plato", "plato_pre", "plato_r", "play_lmp", "play_gcbc"):
+for name in ("plato", "plato_pre", "plato_r", "play_lmp", "play_gcbc", "gc_act", "gc_diffusion"):
     policy, config = get_policy_class(name), PreTrainedConfig.get_choice_class(name)
     assert getattr(lerobot_policy_plato, policy.__name__) is policy, name
     assert getattr(lerobot_policy_plato, config.__name__) is config, name

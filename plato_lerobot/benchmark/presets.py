@@ -4,7 +4,8 @@ Measured on the shared 2-core development machine (OMP_NUM_THREADS=1): see the i
 for the wall times of ``smoke`` and ``demo``. ``cpu`` (3 methods x 3 seeds, 3,000 steps x 16
 frames x 8 windows at lr 3e-3, chosen from the learning curve
 docs/results/block2d_cpu_learning_curve.png) took 31.7 minutes with ``--jobs 2`` on 2 cores
-(docs/results/block2d_cpu.md); ``paper`` is the paper's scale (15 h of scripted play, the
+(docs/results/block2d_cpu.md); in the 3D worlds it evaluates 10 episodes per task and seed
+(WORLD_BUDGETS; Block3D-Flat, 2 seeds: 1 h 43 min, docs/results/block3d_flat_cpu.md); ``paper`` is the paper's scale (15 h of scripted play, the
 configs' batch 1024 x 100k steps) for a GPU.
 """
 

@@ -1,4 +1,5 @@
-"""The worlds as LeRobot env types (``--env.type=plato_block2d``, ``plato_block3d_flat``, ``plato_block3d_platforms``), for lerobot-eval and lerobot-train.
+"""The worlds as LeRobot env types (``--env.type=plato_block2d``, ``plato_block3d_flat``, ``plato_block3d_platforms``,
+``plato_mug3d_platforms``), for lerobot-eval and lerobot-train.
 
 LeRobot builds an env from its config with ``gym.make(config.gym_id, **config.gym_kwargs)``
 and maps the observation keys with ``features_map``: ``agent_pos`` -> ``observation.state``,
@@ -117,7 +118,7 @@ class Block2DEnvConfig(PlatoEnvConfig):
 
 @dataclass
 class Block3DEnvConfig(PlatoEnvConfig):
-    """What the two 3D block worlds share (15-D robot and object state, 7-D waypoint action)."""
+    """What the Panda tabletop worlds share (15-D robot and object state, 7-D waypoint action)."""
 
     fps: int = F.FPS
     fixed_mass: bool = False
@@ -144,6 +145,24 @@ class Block3DPlatformsEnvConfig(Block3DEnvConfig):
 
     world = "block3d_platforms"
     task: str | None = WORLDS["block3d_platforms"].default_task
+
+
+@EnvConfig.register_subclass(WORLDS["mug3d_platforms"].env_type)
+@dataclass
+class Mug3DPlatformsEnvConfig(Block3DEnvConfig):
+    """Mug3D-Platforms (``plato/Mug3D-Platforms-v0``). ``task``: one of ``mug3d_platforms.TASKS``, a list, or ``all``.
+
+    ``yaw_range``: ``full`` (initial mug yaw in [-pi, pi), the paper's main table and (S+)) or
+    ``subset`` ([-pi/4, pi/4], the paper's (S) cut).
+    """
+
+    world = "mug3d_platforms"
+    task: str | None = WORLDS["mug3d_platforms"].default_task
+    yaw_range: str = "full"
+    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features("mug3d_platforms"))
+
+    def world_kwargs(self) -> dict:
+        return {**super().world_kwargs(), "yaw_range": self.yaw_range}
 
 
 def env_config_class(world: str) -> type[PlatoEnvConfig]:

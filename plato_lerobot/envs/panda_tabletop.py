@@ -39,7 +39,7 @@ from plato_lerobot.envs.panda.geometry import *  # noqa: F403  (importable from 
 from plato_lerobot.envs.panda.objects import *  # noqa: F403
 from plato_lerobot.envs.panda.robot import *  # noqa: F403
 from plato_lerobot.envs.panda.scene import *  # noqa: F403
-from plato_lerobot.envs.panda.objects import Box, BoxStart
+from plato_lerobot.envs.panda.objects import Box, ObjectStart, TabletopObject
 from plato_lerobot.envs.panda.robot import GRIPPER_CLOSED, REST_Q, PandaRobot
 from plato_lerobot.envs.panda.scene import (
     FRAME_SKIP, NUM_SUBSTEPS, SETTLE_SIM_STEPS, START_SETTLE_STEPS, SURFACE_CENTER, TABLE_TOP_Z, Tabletop,
@@ -64,14 +64,18 @@ class StartState:
     """Everything a reset draws; building the world from it reproduces the start exactly."""
 
     robot_q: tuple[float, ...]  # 7 arm joints (gripper open)
-    box_pos: tuple[float, float, float]
-    box_yaw: float
-    box_size: tuple[float, float, float]
-    box_mass: float
+    object_pos: tuple[float, float, float]
+    object_yaw: float
+    object_size: tuple[float, float, float]  # box: side lengths; mug: (s, s, s)
+    object_mass: float
+
+    @classmethod
+    def of(cls, robot_q: tuple[float, ...], start: ObjectStart) -> StartState:
+        return cls(robot_q, start.pos, start.yaw, start.size, start.mass)
 
     @property
-    def box(self) -> BoxStart:
-        return BoxStart(self.box_pos, self.box_yaw, self.box_size, self.box_mass)
+    def object(self) -> ObjectStart:
+        return ObjectStart(self.object_pos, self.object_yaw, self.object_size, self.object_mass)
 
 
 def push_tasks() -> dict[str, Task]:
@@ -87,11 +91,11 @@ def is_success(task: Task, object_state: np.ndarray, goal: np.ndarray) -> bool:
 
 
 class PandaTabletopEnv(PlayWorldEnv):
-    """Base of the 3D block worlds; subclasses set ``TASKS``, ``PLATFORMS`` and ``WORLD_NAME``.
+    """Base of the Panda tabletop worlds; subclasses set ``TASKS``, ``PLATFORMS`` and ``WORLD_NAME``.
 
     The world is a :class:`~plato_lerobot.envs.panda.robot.PandaRobot` (``self.robot``), a
     :class:`~plato_lerobot.envs.panda.scene.Tabletop` (``self.scene``) and one object
-    (``self.object``, a :class:`~plato_lerobot.envs.panda.objects.Box` here).
+    (``self.object``: a :class:`~plato_lerobot.envs.panda.objects.Box` unless ``make_object`` says otherwise).
     """
 
     AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES = AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES
@@ -100,6 +104,7 @@ class PandaTabletopEnv(PlayWorldEnv):
     GOAL_DEMO_STOPS_ON_BLOWUP = True
     TASKS: dict[str, Task] = {}
     PLATFORMS = False
+    START_FRACTION: float | None = None  # central part of the surface the object starts in (None: the tabletop's)
     WORLD_NAME = "block3d"
 
     def __init__(
@@ -122,13 +127,17 @@ class PandaTabletopEnv(PlayWorldEnv):
         self.action_space = spaces.Box(low, high, dtype=np.float32)
         self.bullet: bullet_client.BulletClient | None = None
         self.robot = PandaRobot()
-        self.scene = Tabletop(platforms=self.PLATFORMS)
-        self.object = Box()
+        self.scene = Tabletop(platforms=self.PLATFORMS, start_fraction=self.START_FRACTION)
+        self.object = self.make_object()
         self.table: int | None = None
         self.walls: list[int] = []
         super().__init__(task, render_mode, render_size)
 
     # --- The object (what tests and tools read) ----------------------------------------------
+    def make_object(self) -> TabletopObject:
+        """The world's object (called once, in ``__init__``)."""
+        return Box()
+
     @property
     def box(self) -> int | None:
         """pybullet id of the box (None before reset / after close)."""
@@ -164,7 +173,7 @@ class PandaTabletopEnv(PlayWorldEnv):
         self.robot.load(b, ignore_visual_shapes=self.render_mode is None and not self.gui)
         self.robot.pass_through(self.walls)
         self.robot.set_joints(start.robot_q)
-        self.object.build(b, start.box)
+        self.object.build(b, start.object)
         if self.gui:
             b.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 1)
 
@@ -183,11 +192,11 @@ class PandaTabletopEnv(PlayWorldEnv):
     def _draw_start(self) -> StartState:
         rng = self.np_random
         low, high = self._start_box()
-        box = self.object.draw_start(rng, low, high, self.fixed_mass)
+        drawn = self.object.draw_start(rng, low, high, self.fixed_mass)
         robot_q = tuple(REST_Q)
         if self.randomize_robot_start:
             robot_q = self._robot_start_q(rng.uniform(low, high))
-        return StartState(robot_q, box.pos, box.yaw, box.size, box.mass)
+        return StartState.of(robot_q, drawn)
 
     def _robot_start_q(self, xy: np.ndarray) -> tuple[float, ...]:
         """Released robot start: IK-place the gripper above ``xy`` at surface + 0.35 m, pointing down."""
@@ -197,7 +206,7 @@ class PandaTabletopEnv(PlayWorldEnv):
         return self.robot.start_q(xy)
 
     def _start_is_valid(self) -> bool:
-        """The settled box is upright, at rest on the surface, and the robot does not touch it."""
+        """The settled object is upright, at rest on the surface, and the robot does not touch it."""
         return self.object.is_settled(self.object_state()) and not self.in_contact() and not self._escaped()
 
     # --- Control -----------------------------------------------------------------------------

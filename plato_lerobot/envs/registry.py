@@ -129,6 +129,24 @@ WORLDS: dict[str, WorldSpec] = {
             benchmark_tasks="plato_lerobot.envs.block3d_platforms",
             default_task="lift_forward",
         ),
+        WorldSpec(
+            name="mug3d_platforms",
+            title="Mug3D-Platforms",
+            gym_id="plato/Mug3D-Platforms-v0",
+            entry_point="plato_lerobot.envs.mug3d_platforms:Mug3DPlatformsEnv",
+            primitives="plato_lerobot.play.mug3d_primitives",
+            keyboard_player="plato_lerobot.play.keyboard3d:KeyboardPlay3D",
+            env_type="plato_mug3d_platforms",
+            env_config="Mug3DPlatformsEnvConfig",
+            agent_pos_names=_BLOCK3D_AGENT,
+            environment_state_names=_BLOCK3D_BOX,  # the mug's size entries hold its scale s three times (released)
+            action_names=_BLOCK3D_ACTION,
+            max_interaction_length=100,
+            dataset_card="mug3d_platforms.md",
+            configs="mug3d_platforms",
+            benchmark_tasks="plato_lerobot.envs.mug3d_platforms",
+            default_task="push_left",
+        ),
     )
 }
 DEFAULT_MAX_INTERACTION_LENGTH = 80  # a dataset of no known world (the 2D value)

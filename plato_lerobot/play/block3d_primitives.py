@@ -250,10 +250,10 @@ def release_and_retreat(scene: Scene, yaw: float, retreat_dir: np.ndarray | None
     return scene
 
 
-def close_gripper(scene: Scene, position, yaw: float) -> Generator[np.ndarray, Scene, Scene]:
-    """Close to 255 over at most 20 steps or until both finger pads touch, then one more step."""
-    scene = yield from hold(scene, position, yaw, GRIPPER_CLOSED, CLOSE_STEPS, stop=lambda s: all(s.finger_contacts))
-    return (yield from hold(scene, position, yaw, GRIPPER_CLOSED, 2))
+def close_gripper(scene: Scene, position, yaw: float, closed: float = GRIPPER_CLOSED) -> Generator[np.ndarray, Scene, Scene]:
+    """Close to ``closed`` (255) over at most 20 steps or until both finger pads touch, then one more step."""
+    scene = yield from hold(scene, position, yaw, closed, CLOSE_STEPS, stop=lambda s: all(s.finger_contacts))
+    return (yield from hold(scene, position, yaw, closed, 2))
 
 
 def push(scene: Scene, choice: Choice, rng, retreat_distance: float) -> Waypoints:

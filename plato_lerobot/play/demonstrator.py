@@ -67,10 +67,14 @@ class ScriptedPlay:
         choices = self.library.feasible_choices(scene)
         if not choices:
             return False
-        kinds = sorted({c.kind for c in choices})
-        kind = kinds[self.rng.integers(len(kinds))]
-        sides = [c for c in choices if c.kind == kind]
-        choice = sides[self.rng.integers(len(sides))]
+        draw = getattr(self.library, "draw_choice", None)  # a library with its own weights (Mug3D's released ones)
+        if draw is not None:
+            choice = draw(scene, choices, self.rng)
+        else:
+            kinds = sorted({c.kind for c in choices})
+            kind = kinds[self.rng.integers(len(kinds))]
+            sides = [c for c in choices if c.kind == kind]
+            choice = sides[self.rng.integers(len(sides))]
         self.primitive = self.library.make_primitive(scene, choice, self.rng, **self.primitive_options)
         self.remaining -= 1
         return True

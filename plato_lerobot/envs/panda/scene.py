@@ -34,6 +34,7 @@ WALL_THICKNESS, WALL_HEIGHT, WALL_Z_OFFSET = 0.02, 0.16, 0.04
 PLATFORM_WIDTH, PLATFORM_HEIGHT, PLATFORM_Z_OFFSET = 0.08, 0.16 / 3, 0.04 / 3
 PLATFORM_TOP_Z = TABLE_TOP_Z + PLATFORM_Z_OFFSET + PLATFORM_HEIGHT / 2  # 0.04 m above the surface
 START_FRACTION_FLAT, START_FRACTION_PLATFORMS = 0.7, 0.5  # central part of the surface objects start in
+START_FRACTION_MUG = 0.45  # the mug on the platforms tabletop
 FALL_MARGIN = 0.05  # m: an object this far below the surface or outside the walls has escaped
 
 
@@ -98,9 +99,10 @@ def platform_boxes() -> list[tuple[np.ndarray, np.ndarray]]:
 class Tabletop:
     """The walled table of the Panda worlds, with or without the four platforms."""
 
-    def __init__(self, platforms: bool = False):
+    def __init__(self, platforms: bool = False, start_fraction: float | None = None):
         self.platforms = platforms
-        self.start_fraction = START_FRACTION_PLATFORMS if platforms else START_FRACTION_FLAT
+        default = START_FRACTION_PLATFORMS if platforms else START_FRACTION_FLAT
+        self.start_fraction = default if start_fraction is None else start_fraction
 
     def build(self, b) -> tuple[int, list[int]]:
         """Slab, four walls on the surface edges, optional four platforms: (table id, wall and platform ids)."""

@@ -1,8 +1,9 @@
-"""Block3D speed, single core: env steps/s in scripted play and task resets/s per task, and where the time goes.
+"""Panda-world speed, single core: env steps/s in scripted play and task resets/s per task, and where the time goes.
 
-    python benchmarks/bench_block3d.py [--seconds 20] [--resets 3]
+    python benchmarks/bench_block3d.py [--seconds 20] [--resets 3] [--worlds block3d_flat,block3d_platforms,mug3d_platforms]
 
-Target (issue 6): at least 100 env steps/s (10x real time) per core.
+Any registered Panda world (``--worlds``; default the two block worlds). Target (issue 6): at least
+100 env steps/s (10x real time) per core with the released physics.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import time
 
 from play_timing import time_scripted_play
 from plato_lerobot.envs import panda_tabletop as base
-from plato_lerobot.envs.block3d import Block3DFlatEnv, Block3DPlatformsEnv
+from plato_lerobot.envs.registry import load, world as world_spec
 
 
 class Timed:
@@ -65,9 +66,8 @@ def main() -> None:
     parser.add_argument("--substeps", type=int, default=base.NUM_SUBSTEPS, help="pybullet substeps (the released code: 40)")
     parser.add_argument("--worlds", default="block3d_flat,block3d_platforms")
     args = parser.parse_args()
-    for cls, world in ((Block3DFlatEnv, "block3d_flat"), (Block3DPlatformsEnv, "block3d_platforms")):
-        if world not in args.worlds.split(","):
-            continue
+    for world in args.worlds.split(","):
+        cls = load(world_spec(world).entry_point)
         r = play_steps_per_second(cls, world, args.seconds, args.substeps)
         print(f"{world} play: {r['with_play']:.0f} steps/s with the demonstrator and resets, {r['env_only']:.0f} steps/s "
               f"env.step alone ({r['steps']} steps, {r['episodes']} episodes)")

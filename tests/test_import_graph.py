@@ -107,6 +107,7 @@ def test_no_import_cycles_in_the_package():
 def test_primitives_never_import_an_env():
     graph = import_graph()
     envs = {"plato_lerobot.envs.block2d", "plato_lerobot.envs.panda_tabletop", "plato_lerobot.envs.block3d_flat",
-            "plato_lerobot.envs.block3d_platforms", "plato_lerobot.envs.block3d"}
-    for module in ("plato_lerobot.play.block2d_primitives", "plato_lerobot.play.block3d_primitives"):
+            "plato_lerobot.envs.block3d_platforms", "plato_lerobot.envs.block3d", "plato_lerobot.envs.mug3d_platforms"}
+    for module in ("plato_lerobot.play.block2d_primitives", "plato_lerobot.play.block3d_primitives",
+                   "plato_lerobot.play.mug3d_primitives"):
         assert not graph[module] & envs, (module, graph[module] & envs)

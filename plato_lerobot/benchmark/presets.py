@@ -85,7 +85,7 @@ WORLD_BUDGETS: dict[tuple[str, str], dict] = {
     ("cpu", world): {"episodes_per_task": 10,
                      "description": "3 methods x 3 seeds, 10 episodes per task and seed, sized for 2 h on 2 cores "
                                     "with --jobs 2; resumable, run it in the background"}
-    for world in ("block3d_flat", "block3d_platforms")
+    for world in ("block3d_flat", "block3d_platforms", "mug3d_platforms")
 }
 
 
@@ -131,6 +131,28 @@ PAPER: dict[str, dict] = {
                          (51.8, 13.6)],
             "plato": [(98.3, 0.4), (97.2, 1.4), (97.8, 2.2), (99.7, 0.3), (75.6, 1.9), (94.0, 2.0), (81.0, 1.1),
                       (92.8, 1.7)],
+        },
+    },
+    "mug3d_platforms": {
+        "source": "PLATO (CoRL 2022), appendix D.1, Mug3D-Platform success rates (first block: full yaw range)",
+        "tasks": ["push_forward", "push_left", "push_backward", "push_right", "rotate_pos", "rotate_neg",
+                  "lift_forward", "lift_left", "lift_backward", "lift_right"],
+        "titles": ["Push-F", "Push-L", "Push-B", "Push-R", "Rot(+)", "Rot(-)", "Lift-F", "Lift-L", "Lift-B", "Lift-R"],
+        "methods": {
+            "play_gcbc": [(83.7, 1.3), (91.3, 1.5), (86.3, 5.4), (93.0, 2.5), (78.7, 5.8), (81.0, 0.6), (11.1, 6.4),
+                          (27.7, 2.7), (4.4, 2.5), (20.6, 1.3)],
+            "play_lmp": [(85.0, 2.6), (87.6, 3.8), (89.9, 0.6), (90.6, 3.1), (51.3, 5.2), (63.3, 3.2), (59.3, 5.8),
+                         (74.3, 4.7), (51.7, 6.6), (64.8, 5.3)],
+            "plato": [(94.7, 0.9), (92.0, 2.1), (97.2, 1.0), (98.7, 0.7), (81.3, 2.5), (86.3, 6.1), (81.7, 0.3),
+                      (84.3, 3.0), (76.7, 10.0), (85.2, 3.6)],
+        },
+        # Second block (one seed each, no std-err): trained on the (S) 90-degree yaw cut, tested on it
+        # (S) and on the full range (S+); env argument yaw_range = "subset" / "full".
+        "generalisation": {
+            "play_lmp (S)": [100, 100, 92.7, 100, 84.8, 85.5, 67.6, 70.9, 70.1, 87.7],
+            "plato (S)": [100, 100, 97.4, 100, 100, 100, 92.3, 90.2, 82.4, 85.6],
+            "play_lmp (S+)": [66.8, 76.0, 75.8, 64.6, 62.5, 87.1, 47.3, 44.8, 35.3, 34.9],
+            "plato (S+)": [88.3, 87.1, 77.4, 90.9, 87.4, 86.7, 64.4, 71.0, 52.4, 72.3],
         },
     },
 }

@@ -97,12 +97,14 @@ def episodes_to_record(root: Path, resume: bool, episodes: int | None) -> Sequen
     return [i for i in range(episodes) if i not in done]
 
 
-def make_world(world: str, video: bool = False, keyboard: bool = False, task: str | None = None) -> gym.Env:
+def make_world(world: str, video: bool = False, keyboard: bool = False, task: str | None = None,
+               world_kwargs: dict | None = None) -> gym.Env:
     """The world to record in, rendering only when something looks at the frames.
 
     Keyboard play shows them in a 400 px window (as ``plato-teleop``; with ``--video`` that is also the
     stored size), ``--video`` alone stores 96 px frames; otherwise nothing is drawn, which makes the 3D
-    worlds' resets twice as fast.
+    worlds' resets twice as fast. ``world_kwargs``: the world's own constructor arguments
+    (``yaw_range`` of Mug3D-Platforms).
     """
     if world not in WORLDS:
         raise ValueError(f"Unknown world {world!r}; choose one of {sorted(WORLDS)}.")
@@ -112,7 +114,7 @@ def make_world(world: str, video: bool = False, keyboard: bool = False, task: st
         kwargs = {"render_mode": None}
     if task is not None:
         kwargs["task"] = task
-    return gym.make(WORLDS[world], disable_env_checker=True, **kwargs).unwrapped
+    return gym.make(WORLDS[world], disable_env_checker=True, **kwargs, **(world_kwargs or {})).unwrapped
 
 
 def dataset_features(env: gym.Env, video: bool) -> dict:
@@ -154,15 +156,15 @@ class GoalDemoReplay:
 class GoalDemoWorlds:
     """One task-mode world per task; episode ``i`` plays task ``i mod n`` (all tasks, in turn)."""
 
-    def __init__(self, world: str, video: bool):
-        self.world, self.video = world, video
+    def __init__(self, world: str, video: bool, world_kwargs: dict | None = None):
+        self.world, self.video, self.world_kwargs = world, video, world_kwargs
         self.tasks = sorted(load_env_creator(gym.spec(WORLDS[world]).entry_point).TASKS)
         self.envs: dict[str, gym.Env] = {}
 
     def for_episode(self, episode: int) -> gym.Env:
         task = self.tasks[episode % len(self.tasks)]
         if task not in self.envs:
-            self.envs[task] = make_world(self.world, self.video, task=task)
+            self.envs[task] = make_world(self.world, self.video, task=task, world_kwargs=self.world_kwargs)
         return self.envs[task]
 
     def close(self) -> None:
@@ -344,6 +346,7 @@ def record_shard(
     action_labels: str | None = None,
     progress: bool = True,
     close_every: float = 60.0,
+    world_kwargs: dict | None = None,
 ) -> RecordingStats:
     """Record ``episode_ids`` (episode i plays with seed ``seed + i``) into the dataset at ``root``.
 
@@ -351,8 +354,8 @@ def record_shard(
     the returned stats name the signal. The files are closed every ``close_every`` seconds, so a
     SIGKILL loses at most the episodes since the last close.
     """
-    env = make_world(world, video, keyboard=source == "keyboard")
-    goal_worlds = GoalDemoWorlds(world, video) if source == "goal-demos" else None
+    env = make_world(world, video, keyboard=source == "keyboard", world_kwargs=world_kwargs)
+    goal_worlds = GoalDemoWorlds(world, video, world_kwargs) if source == "goal-demos" else None
     sink = EpisodeSink(repo_id, root, world, env, video, resume, close_every, seed)
     stats, start = RecordingStats(), time.perf_counter()
     bar = tqdm(total=frame_budget or len(episode_ids), unit="frame" if frame_budget else "episode",
@@ -539,11 +542,13 @@ def primitive_counts(dataset) -> Counter:
     return Counter(names[int(t)] for t in tasks[starts])
 
 
-def card_body(world: str, source: str, seed: int, dataset, action_labels: str | None = None, hub: bool = False) -> str:
+def card_body(world: str, source: str, seed: int, dataset, action_labels: str | None = None, hub: bool = False,
+              world_kwargs: dict | None = None) -> str:
     """What was recorded and how to train on it; ``hub`` names repo ids only (no local folder)."""
     counts = primitive_counts(dataset)
     hours = dataset.meta.total_frames / F.FPS / 3600
     labels = f"; **action labels:** {action_labels}" if action_labels else ""
+    labels += "".join(f"; **{key}:** {value}" for key, value in sorted((world_kwargs or {}).items()))
     lines = [
         "## This dataset",
         f"- **World:** `{world}`; **source:** {source} play; **seed:** {seed}{labels}",
@@ -605,6 +610,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--action-labels", choices=["phase", "carrot"],
                         help="Block2D scripted play: 'phase' (default) records each stage's held target, 'carrot' the "
                              "one-step waypoints of the released velocity profiles (an ablation; see docs/notes.md)")
+    parser.add_argument("--yaw-range", choices=["full", "subset"], default=None,
+                        help="mug3d_platforms: initial mug yaw in [-pi, pi) (full, default) or [-pi/4, pi/4] "
+                             "(subset: the paper's (S) training cut)")
     parser.add_argument("--push-to-hub", action="store_true", help="upload with LeRobot's push_to_hub when done")
     parser.add_argument("--private", action="store_true", help="create the Hub repo as private")
     args = parser.parse_args(argv)
@@ -612,6 +620,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         args.episodes = 20
     if args.source == "keyboard" and args.workers != 1:
         parser.error("keyboard play has one player: use --workers 1")
+    if args.yaw_range and args.world != "mug3d_platforms":
+        parser.error(f"--yaw-range is a Mug3D-Platforms option; {args.world!r} has no mug")
     if args.action_labels and (args.world != "block2d" or args.source != "scripted"):
         parser.error("--action-labels applies to scripted Block2D play only (the 3D primitives always record phase targets)")
     if args.world == "block2d" and args.source == "scripted" and args.action_labels is None:
@@ -737,9 +747,10 @@ def main(argv: list[str] | None = None) -> None:
         repair_for_resume(args.root, args.repo_id)
         check_resumable(args.root, args.seed)
     episode_ids = episodes_to_record(args.root, args.resume, args.episodes if frame_budget is None else None)
+    world_kwargs = {"yaw_range": args.yaw_range} if args.yaw_range else None
     common = dict(world=args.world, source=args.source, seed=args.seed, video=args.video,
                   max_episode_steps=args.max_episode_steps, action_labels=args.action_labels,
-                  close_every=args.close_every)
+                  close_every=args.close_every, world_kwargs=world_kwargs)
     start = time.perf_counter()
     if args.workers == 1:
         stats = record_shard(repo_id=args.repo_id, root=args.root, episode_ids=episode_ids,
@@ -752,7 +763,8 @@ def main(argv: list[str] | None = None) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     dataset = LeRobotDataset(args.repo_id, root=args.root)
-    write_card(dataset, args.world, card_body(args.world, args.source, args.seed, dataset, args.action_labels))
+    write_card(dataset, args.world, card_body(args.world, args.source, args.seed, dataset, args.action_labels,
+                                              world_kwargs=world_kwargs))
     print_summary(stats, dataset, time.perf_counter() - start)
     if stats.interrupted:
         print(f"Interrupted by {signal.Signals(stats.stop_signal).name}: every finished episode is saved; "
@@ -762,7 +774,8 @@ def main(argv: list[str] | None = None) -> None:
         from plato_lerobot.datasets.hub import push_dataset
 
         card = (args.world, args.source, args.seed, dataset, args.action_labels)
-        push_dataset(dataset, args.world, card_body(*card, hub=True), card_body(*card), private=args.private)
+        push_dataset(dataset, args.world, card_body(*card, hub=True, world_kwargs=world_kwargs),
+                     card_body(*card, world_kwargs=world_kwargs), private=args.private)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,103 @@
+"""Goal-demo success of a 3D world: each task's goal demo, replayed from the restored start, over many seeds.
+
+For every task and seed: ``reset(seed)`` makes the goal with the task's scripted primitive and
+restores the exact start; the goal demo's waypoints are then replayed and the episode's success
+recorded (the evaluation's test: success at any step). On the first ``--idle-seeds`` seeds a second
+env with the same seed does nothing (holds the end-effector where it is) for the whole episode;
+that must never succeed. Each result is appended to ``--out`` (JSON lines) as it is measured, so
+an interrupted run keeps what it did and a rerun skips it; seeds go round-robin over the tasks, so
+a partial run covers every task.
+
+    python benchmarks/goal_demo_success.py --world mug3d_platforms --seeds 50 --out /tmp/mug_goal_demos.jsonl
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import plato_lerobot  # noqa: F401  (registers the gym ids)
+from plato_lerobot import features as F
+from plato_lerobot.envs.registry import world
+
+
+def hold_still(obs: dict) -> np.ndarray:
+    """The do-nothing policy of the Panda worlds: a waypoint at the end-effector's own pose."""
+    agent = obs[F.ENV_AGENT_POS]
+    return np.array([*agent[0:6], agent[12]], np.float32)
+
+
+def replay_succeeds(env, seed: int) -> tuple[bool, int]:
+    env.reset(seed=seed)
+    demo = env.unwrapped.goal_demo
+    success = False
+    for action in demo:
+        _, _, terminated, truncated, info = env.step(action)
+        success |= bool(info[F.INFO_IS_SUCCESS])
+        if terminated or truncated:
+            break
+    return success, len(demo)
+
+
+def idle_succeeds(env, seed: int) -> bool:
+    obs, _ = env.reset(seed=seed)
+    terminated = truncated = False
+    success = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(hold_still(obs))
+        success |= bool(info[F.INFO_IS_SUCCESS])
+    return success
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--world", default="mug3d_platforms")
+    parser.add_argument("--seeds", type=int, default=50)
+    parser.add_argument("--idle-seeds", type=int, default=5, help="seeds per task that also run the do-nothing policy")
+    parser.add_argument("--tasks", default="all", help="comma list or all")
+    parser.add_argument("--out", type=Path, required=True, help="JSON lines, appended; a rerun skips what is there")
+    args = parser.parse_args(argv)
+    spec = world(args.world)
+    tasks = list(spec.tasks()) if args.tasks == "all" else args.tasks.split(",")
+    done = set()
+    if args.out.exists():
+        done = {(r["task"], r["seed"]) for r in map(json.loads, args.out.read_text().splitlines()) if r}
+    envs = {task: gym.make(spec.gym_id, task=task, render_mode=None) for task in tasks}
+    idle_envs: dict[str, gym.Env] = {}
+    with args.out.open("a") as out:
+        for seed in range(args.seeds):
+            for task in tasks:
+                if (task, seed) in done:
+                    continue
+                start = time.perf_counter()
+                success, length = replay_succeeds(envs[task], seed)
+                row = {"task": task, "seed": seed, "replay_success": success, "demo_length": length}
+                if seed < args.idle_seeds:
+                    idle = idle_envs.setdefault(task, gym.make(spec.gym_id, task=task, render_mode=None))
+                    row["idle_success"] = idle_succeeds(idle, seed)
+                row["seconds"] = round(time.perf_counter() - start, 2)
+                out.write(json.dumps(row) + "\n")
+                out.flush()
+    summarise(args.out)
+
+
+def summarise(path: Path) -> None:
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line]
+    tasks = list(dict.fromkeys(r["task"] for r in rows))
+    print(f"| task | seeds | goal-demo replay success | do-nothing success | mean demo length |")
+    print("|---|---|---|---|---|")
+    for task in tasks:
+        mine = [r for r in rows if r["task"] == task]
+        idle = [r["idle_success"] for r in mine if "idle_success" in r]
+        print(f"| {task} | {len(mine)} | {100 * np.mean([r['replay_success'] for r in mine]):.0f} % | "
+              f"{100 * np.mean(idle) if idle else float('nan'):.0f} % ({len(idle)} seeds) | "
+              f"{np.mean([r['demo_length'] for r in mine]):.0f} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -41,8 +41,10 @@ def play_steps_per_second(cls, world: str, seconds: float, substeps: int) -> dic
     env = cls(render_mode=None, num_substeps=substeps)
     env.reset(seed=0)
     timer = Timed(env)
+    cpu = time.process_time()
     t = time_scripted_play(env, world, seconds)
-    return {"with_play": t.with_play, "env_only": t.env_only, "sim_ms": 1e3 * timer.sim / t.steps,
+    cpu = time.process_time() - cpu
+    return {"with_play": t.with_play, "env_only": t.env_only, "per_cpu_second": t.steps / cpu, "cpu_share": cpu / t.total, "sim_ms": 1e3 * timer.sim / t.steps,
             "control_ms": 1e3 * timer.control / t.steps, "step_ms": 1e3 * t.step_time / t.steps,
             "reset_ms": 1e3 * t.reset_time / t.episodes, "episodes": t.episodes, "steps": t.steps}
 
@@ -70,7 +72,8 @@ def main() -> None:
         cls = load(world_spec(world).entry_point)
         r = play_steps_per_second(cls, world, args.seconds, args.substeps)
         print(f"{world} play: {r['with_play']:.0f} steps/s with the demonstrator and resets, {r['env_only']:.0f} steps/s "
-              f"env.step alone ({r['steps']} steps, {r['episodes']} episodes)")
+              f"env.step alone ({r['steps']} steps, {r['episodes']} episodes); {r['per_cpu_second']:.0f} steps per CPU "
+              f"second with play and resets (this process got {100 * r['cpu_share']:.0f} % of a core)")
         print(f"  per env step {r['step_ms']:.1f} ms = stepSimulation x5 {r['sim_ms']:.1f} ms + OSC x5 {r['control_ms']:.1f} ms "
               f"+ obs/P-law {r['step_ms'] - r['sim_ms'] - r['control_ms']:.1f} ms; free-play reset {r['reset_ms']:.0f} ms")
         for task in cls.TASKS:

@@ -206,3 +206,16 @@ def test_block3d_flat_smoke_benchmark(tmp_path):
     for row in results["methods"]:
         assert row["diagnose"] is None  # plato-diagnose knows Block2D only
         assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])
+
+
+@pytest.mark.slow
+def test_mug3d_platforms_smoke_benchmark(tmp_path):
+    """Mug3D-Platforms through every stage, the paper's table beside ours."""
+    out = tmp_path / "smoke_mug"
+    stdout = run([*benchmark_command(), "--world", "mug3d_platforms", "--preset", "smoke", "--output", str(out)], timeout=2400)
+    assert "| PLATO (paper) |" in stdout and "Rot(+)" in stdout and "Lift-B" in stdout
+    results = json.loads((out / "results.json").read_text())
+    assert results["tasks"] == ["push_forward", "push_left", "push_backward", "push_right", "rotate_pos", "rotate_neg",
+                                "lift_forward", "lift_left", "lift_backward", "lift_right"]
+    for row in results["methods"]:
+        assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])

@@ -118,7 +118,7 @@ def check_task(task: str, seeds, idle_seeds=()) -> None:
 
 @pytest.mark.parametrize("task", ["push_left", "rotate_pos", "lift_forward"])
 def test_goal_demo_makes_the_goal_and_replays_to_success(task):
-    check_task(task, seeds=[0], idle_seeds=[0] if task == "lift_forward" else [])
+    check_task(task, seeds=[0], idle_seeds=[0] if task == "push_left" else [])
 
 
 @pytest.mark.slow
@@ -198,9 +198,9 @@ def test_record_and_keyboard_by_world_name(tmp_path):
     from plato_lerobot.datasets.record import main
 
     main(["--world", "mug3d_platforms", "--episodes", "1", "--root", str(tmp_path / "ds"), "--repo-id", "local/mug",
-          "--max-episode-steps", "25", "--yaw-range", "subset"])
+          "--max-episode-steps", "15", "--yaw-range", "subset"])
     dataset = LeRobotDataset("local/mug", root=tmp_path / "ds")
-    assert dataset.meta.total_episodes == 1 and 0 < dataset.meta.total_frames <= 25
+    assert dataset.meta.total_episodes == 1 and 0 < dataset.meta.total_frames <= 15
     assert dataset.meta.robot_type == "mug3d_platforms" and dataset.features[F.OBS_ENV_STATE]["shape"] == (15,)
     card = (tmp_path / "ds" / "README.md").read_text()
     assert "Mug3D-Platforms play data" in card and "**yaw_range:** subset" in card

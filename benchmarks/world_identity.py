@@ -25,12 +25,13 @@ from pathlib import Path
 import numpy as np
 
 # (world, episodes, seed) of the play recordings
-RECORDINGS = [("block2d", 5, 3), ("block3d_flat", 2, 3), ("block3d_platforms", 1, 3)]
-GOAL_SEEDS = {"block2d": (0, 1), "block3d_flat": (0,), "block3d_platforms": (0,)}
+RECORDINGS = [("block2d", 5, 3), ("block3d_flat", 2, 3), ("block3d_platforms", 1, 3), ("mug3d_platforms", 1, 3)]
+GOAL_SEEDS = {"block2d": (0, 1), "block3d_flat": (0,), "block3d_platforms": (0,), "mug3d_platforms": (0,)}
 GYM_IDS = {"block2d": "plato/Block2D-v0", "block3d_flat": "plato/Block3D-Flat-v0",
-           "block3d_platforms": "plato/Block3D-Platforms-v0"}
+           "block3d_platforms": "plato/Block3D-Platforms-v0", "mug3d_platforms": "plato/Mug3D-Platforms-v0"}
 TASK_MODULES = {"block2d": "plato_lerobot.envs.block2d", "block3d_flat": "plato_lerobot.envs.block3d_flat",
-                "block3d_platforms": "plato_lerobot.envs.block3d_platforms"}
+                "block3d_platforms": "plato_lerobot.envs.block3d_platforms",
+                "mug3d_platforms": "plato_lerobot.envs.mug3d_platforms"}
 
 
 def _dataset_arrays(root: Path) -> dict[str, np.ndarray]:

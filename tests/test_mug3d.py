@@ -223,3 +223,24 @@ def test_scripted_play_draws_the_released_kind_weights():
     shares = {kind: kinds.count(kind) / len(kinds) for kind in prims.KINDS}
     for kind, weight in prims.KIND_WEIGHTS.items():
         assert abs(shares[kind] - weight / 4.5) < 0.03, shares
+
+
+@pytest.mark.slow
+def test_scripted_play_interacts_with_every_primitive_kind():
+    from plato_lerobot.play.demonstrator import ScriptedPlay
+
+    env = Mug3DPlatformsEnv(render_mode=None)
+    play = ScriptedPlay("mug3d_platforms", np.random.default_rng(0))
+    contact_frames = {kind: 0 for kind in prims.KINDS}
+    for seed in range(12):
+        obs, _ = env.reset(seed=seed)
+        play.reset(obs)
+        while (action := play.act(obs)) is not None:
+            kind = play.primitive.choice.kind
+            obs, _, _, truncated, info = env.step(action)
+            contact_frames[kind] += info[F.INFO_CONTACT]
+            assert not truncated
+        if all(contact_frames.values()):
+            break
+    assert all(count > 0 for count in contact_frames.values()), contact_frames
+    env.close()

@@ -28,8 +28,10 @@ GOAL_DIGESTS = {  # (world, task) at seed 0 -> sha256 prefix of goal demo, reset
     ("block2d", "side_rotate"): "d56981b80fcd31dc",
     ("block3d_flat", "rotate_pos"): "042532219adaf01d",
     ("block3d_platforms", "lift_left"): "c3d45e2af1345bfc",
+    ("mug3d_platforms", "rotate_pos"): "11c4bfadc3062bd3",  # recorded when the world was added (issue 12)
 }
-PLAY_DIGESTS = {"block2d": ("57991c43f90e9b39", 150), "block3d_flat": ("2d232068642dd17b", 60)}  # seed 3, steps
+PLAY_DIGESTS = {"block2d": ("57991c43f90e9b39", 150), "block3d_flat": ("2d232068642dd17b", 60),
+                "mug3d_platforms": ("9096c7b490864908", 60)}  # seed 3, steps
 
 
 def _update(h, obs) -> None:

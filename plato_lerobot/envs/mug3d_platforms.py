@@ -9,6 +9,9 @@ from __future__ import annotations
 from plato_lerobot.envs.panda.objects import MUG_YAW_RANGES, Mug
 from plato_lerobot.envs.panda.scene import NUM_SUBSTEPS, START_FRACTION_MUG
 from plato_lerobot.envs.panda_tabletop import PandaTabletopEnv, Task
+from plato_lerobot.envs.registry import WORLDS
+
+_SPEC = WORLDS["mug3d_platforms"]
 
 DIRECTIONS = ("forward", "left", "backward", "right")
 # The paper's table columns, in order. A push goal is made by the released handle-grasp drag
@@ -83,6 +86,9 @@ class Mug3DPlatformsEnv(PandaTabletopEnv):
     PLATFORMS = True
     START_FRACTION = START_FRACTION_MUG
     WORLD_NAME = "mug3d_platforms"
+    AGENT_POS_NAMES = list(_SPEC.agent_pos_names)
+    ENVIRONMENT_STATE_NAMES = list(_SPEC.environment_state_names)
+    ACTION_NAMES = list(_SPEC.action_names)
 
     def __init__(
         self,

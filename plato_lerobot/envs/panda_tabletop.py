@@ -1,14 +1,15 @@
 """The Panda tabletop worlds: a Franka Panda, a procedural tabletop and one object, in pybullet.
 
-Everything of the released ``BlockEnv3D`` / ``RobotBulletEnv`` that the two block worlds share
+Everything of the released ``BlockEnv3D`` / ``RobotBulletEnv`` that the block and mug worlds share
 (docs/reference.md, '3D worlds'): the simulation parameters, the Panda (``pybullet_data/franka_panda/panda.urdf``
 with the Franka hand; the authors' Robotiq variant is not public), the table slab and its four walls
-(optionally the four platforms), one randomised box, the 50 Hz OSC torque controller, the
+(optionally the four platforms), one randomised object (a box, or the mug), the 50 Hz OSC torque controller, the
 waypoint P-law, observations, contact, success and goal generation. The parts live in
 ``envs/panda/``: the robot and its controller (``robot.py``), the tabletop (``scene.py``), the
 object (``objects.py``) and rotation helpers (``geometry.py``); the gymnasium API, goal generation
 and blow-up handling are the world base's (``envs/base.py``). The worlds themselves
-(``block3d_flat.py``, ``block3d_platforms.py``) only name their tasks and whether they have platforms.
+(``block3d_flat.py``, ``block3d_platforms.py``, ``mug3d_platforms.py``) name their tasks, whether they have
+platforms and (the mug world) their object.
 
 Deliberate choices (also in ``docs/notes.md``, "3D worlds"):
 

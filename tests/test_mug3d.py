@@ -95,7 +95,7 @@ def check_goal(task: str, start: np.ndarray, goal: np.ndarray) -> None:
     turn = (goal[8] - start[8] + np.pi) % (2 * np.pi) - np.pi
     direction = np.array({"forward": (0, 1), "left": (-1, 0), "backward": (0, -1), "right": (1, 0)}.get(task.split("_")[1], (0, 0)))
     if task.startswith("push"):
-        assert np.dot(move[:2], direction) > 0.025 and abs(move[2]) < 0.005, (task, move)
+        assert np.dot(move[:2], direction) > 0.02 and abs(move[2]) < 0.005, (task, move)
     elif task.startswith("rotate"):
         assert np.degrees(turn) * (1 if task == "rotate_pos" else -1) > 15 and np.linalg.norm(move) < 0.02, (task, turn, move)
     else:

@@ -9,6 +9,7 @@ an interrupted run keeps what it did and a rerun skips it; seeds go round-robin 
 a partial run covers every task.
 
     python benchmarks/goal_demo_success.py --world mug3d_platforms --seeds 50 --out /tmp/mug_goal_demos.jsonl
+    python benchmarks/goal_demo_success.py --summarise /tmp/mug_goal_demos.jsonl [more.jsonl ...]
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--world", default="mug3d_platforms")
     parser.add_argument("--seeds", type=int, default=50)
+    parser.add_argument("--first-seed", type=int, default=0, help="start here (split a sweep over processes)")
     parser.add_argument("--idle-seeds", type=int, default=5, help="seeds per task that also run the do-nothing policy")
     parser.add_argument("--tasks", default="all", help="comma list or all")
     parser.add_argument("--out", type=Path, required=True, help="JSON lines, appended; a rerun skips what is there")
@@ -70,7 +72,7 @@ def main(argv: list[str] | None = None) -> None:
     envs = {task: gym.make(spec.gym_id, task=task, render_mode=None) for task in tasks}
     idle_envs: dict[str, gym.Env] = {}
     with args.out.open("a") as out:
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.seeds):
             for task in tasks:
                 if (task, seed) in done:
                     continue
@@ -86,8 +88,9 @@ def main(argv: list[str] | None = None) -> None:
     summarise(args.out)
 
 
-def summarise(path: Path) -> None:
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line]
+def summarise(*paths: Path) -> None:
+    """The per-task table of one or more result files (``python goal_demo_success.py --summarise a.jsonl b.jsonl``)."""
+    rows = [json.loads(line) for path in paths for line in path.read_text().splitlines() if line]
     tasks = list(dict.fromkeys(r["task"] for r in rows))
     print(f"| task | seeds | goal-demo replay success | do-nothing success | mean demo length |")
     print("|---|---|---|---|---|")
@@ -100,4 +103,9 @@ def summarise(path: Path) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if sys.argv[1:2] == ["--summarise"]:
+        summarise(*map(Path, sys.argv[2:]))
+    else:
+        main()

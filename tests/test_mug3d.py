@@ -62,6 +62,12 @@ def test_yaw_range_is_the_papers_split():
         Mug3DPlatformsEnv(yaw_range="half")
 
 
+def test_check_env():
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(Mug3DPlatformsEnv(render_mode=None), skip_render_check=True)
+
+
 def test_free_play_start_layout_and_upright_mug():
     env = gym.make("plato/Mug3D-Platforms-v0", render_mode=None, yaw_range="subset")
     obs, info = env.reset(seed=2)

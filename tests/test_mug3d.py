@@ -2,7 +2,7 @@
 
 Real physics throughout. The default suite makes goals for three tasks on one seed (a mug task
 reset is several seconds on one core); every task on several seeds is ``@pytest.mark.slow``, and
-the 50-seed figures come from ``benchmarks/goal_demo_success.py``.
+the 50-seed figures come from ``benchmarks/goal_demo_sweep.py``.
 """
 
 from __future__ import annotations

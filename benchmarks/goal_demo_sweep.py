@@ -8,8 +8,8 @@ that must never succeed. Each result is appended to ``--out`` (JSON lines) as it
 an interrupted run keeps what it did and a rerun skips it; seeds go round-robin over the tasks, so
 a partial run covers every task.
 
-    python benchmarks/goal_demo_success.py --world mug3d_platforms --seeds 50 --out /tmp/mug_goal_demos.jsonl
-    python benchmarks/goal_demo_success.py --summarise /tmp/mug_goal_demos.jsonl [more.jsonl ...]
+    python benchmarks/goal_demo_sweep.py --world mug3d_platforms --seeds 50 --out /tmp/mug_goal_demos.jsonl
+    python benchmarks/goal_demo_sweep.py --summarise /tmp/mug_goal_demos.jsonl [more.jsonl ...]
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import numpy as np
 
 import plato_lerobot  # noqa: F401  (registers the gym ids)
 from plato_lerobot import features as F
+from plato_lerobot.envs.panda.geometry import euler_to_quat, quat_angle
 from plato_lerobot.envs.registry import world
 
 
@@ -33,8 +34,17 @@ def hold_still(obs: dict) -> np.ndarray:
     return np.array([*agent[0:6], agent[12]], np.float32)
 
 
-def replay_succeeds(env, seed: int) -> tuple[bool, int]:
-    env.reset(seed=seed)
+def goal_outcome(start: np.ndarray, goal: np.ndarray) -> dict:
+    """What the goal primitive did to the object (Panda worlds' layout): displacement, yaw turn, final tilt."""
+    turn = (goal[8] - start[8] + np.pi) % (2 * np.pi) - np.pi
+    tilt = quat_angle(euler_to_quat(goal[6:9]), euler_to_quat([0.0, 0.0, goal[8]]))
+    return {"goal_move": [round(float(x), 4) for x in goal[0:3] - start[0:3]], "goal_turn_deg": round(float(np.degrees(turn)), 1),
+            "goal_tilt_deg": round(float(np.degrees(tilt)), 1)}
+
+
+def replay_succeeds(env, seed: int) -> tuple[bool, int, dict]:
+    obs, _ = env.reset(seed=seed)
+    outcome = goal_outcome(obs[F.ENV_ENVIRONMENT_STATE], env.unwrapped.goal)
     demo = env.unwrapped.goal_demo
     success = False
     for action in demo:
@@ -42,7 +52,7 @@ def replay_succeeds(env, seed: int) -> tuple[bool, int]:
         success |= bool(info[F.INFO_IS_SUCCESS])
         if terminated or truncated:
             break
-    return success, len(demo)
+    return success, len(demo), outcome
 
 
 def idle_succeeds(env, seed: int) -> bool:
@@ -77,8 +87,8 @@ def main(argv: list[str] | None = None) -> None:
                 if (task, seed) in done:
                     continue
                 start = time.perf_counter()
-                success, length = replay_succeeds(envs[task], seed)
-                row = {"task": task, "seed": seed, "replay_success": success, "demo_length": length}
+                success, length, outcome = replay_succeeds(envs[task], seed)
+                row = {"task": task, "seed": seed, "replay_success": success, "demo_length": length, **outcome}
                 if seed < args.idle_seeds:
                     idle = idle_envs.setdefault(task, gym.make(spec.gym_id, task=task, render_mode=None))
                     row["idle_success"] = idle_succeeds(idle, seed)
@@ -89,17 +99,22 @@ def main(argv: list[str] | None = None) -> None:
 
 
 def summarise(*paths: Path) -> None:
-    """The per-task table of one or more result files (``python goal_demo_success.py --summarise a.jsonl b.jsonl``)."""
+    """The per-task table of one or more result files (``python goal_demo_sweep.py --summarise a.jsonl b.jsonl``)."""
     rows = [json.loads(line) for path in paths for line in path.read_text().splitlines() if line]
     tasks = list(dict.fromkeys(r["task"] for r in rows))
-    print(f"| task | seeds | goal-demo replay success | do-nothing success | mean demo length |")
-    print("|---|---|---|---|---|")
+    print("| task | seeds | goal-demo replay success | do-nothing success | mean demo length | goal upright (tilt < 10 deg) "
+          "| mean goal move (m) | mean goal turn (deg) |")
+    print("|---|---|---|---|---|---|---|---|")
     for task in tasks:
         mine = [r for r in rows if r["task"] == task]
         idle = [r["idle_success"] for r in mine if "idle_success" in r]
+        judged = [r for r in mine if "goal_move" in r]
+        upright = f"{100 * np.mean([r['goal_tilt_deg'] < 10 for r in judged]):.0f} % ({len(judged)})" if judged else "-"
+        move = np.round(np.mean([r["goal_move"] for r in judged], axis=0), 3).tolist() if judged else "-"
+        turn = f"{np.mean([r['goal_turn_deg'] for r in judged]):+.0f}" if judged else "-"
         print(f"| {task} | {len(mine)} | {100 * np.mean([r['replay_success'] for r in mine]):.0f} % | "
               f"{100 * np.mean(idle) if idle else float('nan'):.0f} % ({len(idle)} seeds) | "
-              f"{np.mean([r['demo_length'] for r in mine]):.0f} |")
+              f"{np.mean([r['demo_length'] for r in mine]):.0f} | {upright} | {move} | {turn} |")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 """Mug3D-Platforms: the procedural mug, the handle-grasp primitives, goal demos, bad input, LeRobot and recording wiring.
 
-Real physics throughout. The default suite makes goals for three tasks on one seed (a mug task
-reset is several seconds on one core); every task on several seeds is ``@pytest.mark.slow``, and
-the 50-seed figures come from ``benchmarks/goal_demo_sweep.py``.
+Real physics throughout. The default suite makes goals for one drag, one lift and one rotate task
+on one seed (a mug task reset is a few seconds on one core); every task on several seeds is
+``@pytest.mark.slow``, and the 50-seed figures come from ``benchmarks/goal_demo_sweep.py``.
 """
 
 from __future__ import annotations
@@ -122,7 +122,7 @@ def check_task(task: str, seeds, idle_seeds=()) -> None:
     idle_env.close()
 
 
-@pytest.mark.parametrize("task", ["push_left", "rotate_pos", "lift_forward"])
+@pytest.mark.parametrize("task", ["push_left", "lift_forward"])  # a rotate goal: test_restore_is_bit_exact
 def test_goal_demo_makes_the_goal_and_replays_to_success(task):
     check_task(task, seeds=[0], idle_seeds=[0] if task == "push_left" else [])
 
@@ -134,10 +134,15 @@ def test_every_task_goal_demo_on_several_seeds(task):
 
 
 def test_restore_is_bit_exact():
+    """A rotate goal replayed in full from the restored start ends exactly at the goal state."""
     env = Mug3DPlatformsEnv(task="rotate_neg", render_mode=None)
-    env.reset(seed=1)
+    start, _ = env.reset(seed=1)
+    check_goal("rotate_neg", start[F.ENV_ENVIRONMENT_STATE], env.goal)
+    successes = []
     for action in env.goal_demo:
-        obs, *_ = env.step(action)  # past the first success, to the end of the demo
+        obs, _, _, _, info = env.step(action)  # past the first success, to the end of the demo
+        successes.append(info[F.INFO_IS_SUCCESS])
+    assert any(successes) and not successes[0]
     np.testing.assert_array_equal(obs[F.ENV_ENVIRONMENT_STATE], env.goal)
     assert quat_angle(euler_to_quat(env.goal[6:9]), euler_to_quat(obs[F.ENV_ENVIRONMENT_STATE][6:9])) == 0
     env.close()

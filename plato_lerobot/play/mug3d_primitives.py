@@ -53,7 +53,7 @@ VIA_ABOVE = (0.08, 0.13)  # released via-point height above the platform (plus h
 DROP_ABOVE = (0.01, 0.02)  # released: the mug set down this far above its support
 LIFT_RETREAT_UP = 3.0  # released retreat z weight (uniform mode)
 PLATFORM_FIT_MARGIN = 0.005  # m between the mug (cup or handle) and the wall behind the platform
-PLATFORM_SUPPORT = 0.6  # x cup radius: the mug's origin at least this far inside the platform's edge
+PLATFORM_SUPPORT = 1.2  # x cup radius: the origin this far inside the platform edge (the whole bottom on it)
 ON_PLATFORM_STRIP = 0.005  # m: a mug on a platform must have its origin over a platform strip (plus this)
 
 
@@ -130,7 +130,7 @@ def over_platform_strip(scene: MugScene) -> bool:
 def platform_fit(scene: MugScene, direction: str) -> tuple[float, float]:
     """Range of the mug origin's distance from the wall in ``direction`` where it stands on that platform.
 
-    Its cup and handle keep clear of the wall, and the origin is at least 0.6 cup radii inside the
+    Its cup and handle keep clear of the wall, and the origin is at least 1.2 cup radii inside the
     platform's edge. Empty (low > high) when the handle points too much toward the wall.
     """
     d = np.array(DIRECTIONS[direction])

@@ -215,10 +215,15 @@ def test_seeding_is_reproducible():
 
 @pytest.mark.parametrize(("world", "kinds"), [("block3d_flat", ("push", "top_rotate")), ("block3d_platforms", ("push", "lift"))])
 def test_demonstrator_produces_interactions_of_every_primitive(world, kinds):
+    assert_play_touches_with_every_kind(world, kinds, seeds=6)
+
+
+def assert_play_touches_with_every_kind(world: str, kinds: tuple[str, ...], seeds: int) -> None:
+    """Scripted play over up to ``seeds`` episodes has contact frames in a primitive of each kind."""
     env = gym.make(plato_lerobot.envs.WORLDS[world], render_mode=None).unwrapped
     play = ScriptedPlay(world, np.random.default_rng(0))
     contact_frames = {kind: 0 for kind in kinds}
-    for seed in range(6):
+    for seed in range(seeds):
         obs, _ = env.reset(seed=seed)
         play.reset(obs)
         while (action := play.act(obs)) is not None:

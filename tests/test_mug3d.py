@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import plato_lerobot  # noqa: F401  (registers the gym ids and LeRobot env types)
+from test_block3d import assert_play_touches_with_every_kind
 from plato_lerobot import features as F
 from plato_lerobot.envs.mug3d_platforms import TASKS, Mug3DPlatformsEnv
 from plato_lerobot.envs.panda import objects
@@ -238,20 +239,4 @@ def test_scripted_play_draws_the_released_kind_weights():
 
 @pytest.mark.slow
 def test_scripted_play_interacts_with_every_primitive_kind():
-    from plato_lerobot.play.demonstrator import ScriptedPlay
-
-    env = Mug3DPlatformsEnv(render_mode=None)
-    play = ScriptedPlay("mug3d_platforms", np.random.default_rng(0))
-    contact_frames = {kind: 0 for kind in prims.KINDS}
-    for seed in range(12):
-        obs, _ = env.reset(seed=seed)
-        play.reset(obs)
-        while (action := play.act(obs)) is not None:
-            kind = play.primitive.choice.kind
-            obs, _, _, truncated, info = env.step(action)
-            contact_frames[kind] += info[F.INFO_CONTACT]
-            assert not truncated
-        if all(contact_frames.values()):
-            break
-    assert all(count > 0 for count in contact_frames.values()), contact_frames
-    env.close()
+    assert_play_touches_with_every_kind("mug3d_platforms", prims.KINDS, seeds=12)

@@ -41,8 +41,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 import torch
 from lerobot.configs import PipelineFeatureType, PolicyFeature
 from lerobot.processor import (
@@ -104,14 +102,9 @@ class HindsightGoals:
     """The object state of every frame, normalised as a goal, and each frame's episode end (by global index)."""
 
     def __init__(self, root: Path | str, config, stats: dict):
-        files = sorted(Path(root).glob("data/*/*.parquet"))
-        if not files:
-            raise FileNotFoundError(f"no data/*/*.parquet under {root}: is the dataset downloaded?")
-        table = pa.concat_tables(pq.read_table(f, columns=["index", "episode_index", OBS_ENV_STATE]) for f in files)
-        table = table.sort_by("index")
-        index = table.column("index").to_numpy()
-        if not np.array_equal(index, np.arange(len(index))):
-            raise ValueError(f"dataset {root}: frame 'index' is not 0..N-1 in the parquet files.")
+        from plato_lerobot.policies.common.sampler import read_frame_table
+
+        table = read_frame_table(root, ["index", "episode_index", OBS_ENV_STATE])
         episode = table.column("episode_index").to_numpy()
         starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
         ends = np.r_[starts[1:], len(episode)] - 1

@@ -45,6 +45,19 @@ class NotSegmentedError(ValueError):
     """The dataset lacks the columns of the segmentation transform."""
 
 
+
+def read_frame_table(root: Path | str, columns: list[str], repo_id: str | None = None) -> pa.Table:
+    """``columns`` of every frame of the dataset on disk, in ``index`` order (checked to be 0..N-1)."""
+    files = sorted(Path(root).glob("data/*/*.parquet"))
+    if not files:
+        raise FileNotFoundError(f"no data/*/*.parquet under {root}: is the dataset downloaded?")
+    require_readable(root)  # names a truncated file and the fix, where pyarrow names none
+    table = pa.concat_tables(pq.read_table(f, columns=columns) for f in files).sort_by("index")
+    index = table.column("index").to_numpy()
+    if not np.array_equal(index, np.arange(len(index))):
+        raise ValueError(f"dataset {repo_id or root}: frame 'index' is not 0..N-1 in the parquet files.")
+    return table
+
 @dataclass
 class PlayFrames:
     """The columns a sampler needs, as flat arrays in global ``index`` order.
@@ -73,15 +86,7 @@ class PlayFrames:
         """
         require_segmented(features, root, repo_id)
         refuse_episode_selection(root, repo_id)
-        files = sorted(Path(root).glob("data/*/*.parquet"))
-        if not files:
-            raise FileNotFoundError(f"no data/*/*.parquet under {root}: is the dataset downloaded?")
-        require_readable(root)  # names a truncated file and the fix, where pyarrow names none
-        table = pa.concat_tables(pq.read_table(f, columns=list(FRAME_COLUMNS + RANGE_COLUMNS)) for f in files)
-        table = table.sort_by("index")
-        index = table.column("index").to_numpy()
-        if not np.array_equal(index, np.arange(len(index))):
-            raise ValueError(f"dataset {repo_id or root}: frame 'index' is not 0..N-1 in the parquet files.")
+        table = read_frame_table(root, list(FRAME_COLUMNS + RANGE_COLUMNS), repo_id)
         episode = table.column("episode_index").to_numpy()
         starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
         return cls(

@@ -89,7 +89,8 @@ def run_benchmark(world: str, preset: Preset, output: Path, jobs: int = 1, tsne:
         raise SystemExit(f"{output} holds a benchmark with {previous['preset']['hours_of_play']} h of play; "
                          f"use another --output for {preset.hours_of_play} h.")
     write_json(bench.out / "benchmark.json", {"world": world, "preset": as_dict(preset)})
-    keys = [RunKey(m, s) for m in preset.methods for s in preset.seeds]
+    # Seed-major order: an interrupted benchmark has every method at the first seeds, a comparable table.
+    keys = [RunKey(m, s) for s in preset.seeds for m in preset.methods]
     say(f"plato-benchmark: {world}, preset {preset.name} ({preset.description})\n"
         f"  methods {list(preset.methods)}, seeds {list(preset.seeds)}, {preset.hours_of_play} h of play, "
         f"{preset.episodes_per_task} episodes per task, output {bench.out}")

@@ -1,9 +1,9 @@
 """Panda-world speed, single core: env steps/s in scripted play and task resets/s per task, and where the time goes.
 
-    python benchmarks/bench_block3d.py [--seconds 20] [--resets 3] [--worlds block3d_flat,block3d_platforms,playroom3d]
+    python benchmarks/bench_block3d.py [--seconds 20] [--resets 3] [--worlds block3d_flat,mug3d_platforms,playroom3d] [--tasks all]
 
-Any registered Panda world (Block3D-Flat, Block3D-Platforms, Playroom3D, ...) by its registry name.
-Target (issues 6 and 12): at least 100 env steps/s (10x real time) per core.
+Any registered Panda world (``--worlds``; default the two block worlds). Target (issues 6 and 12): at least
+100 env steps/s (10x real time) per core with the released physics.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import time
 
 from play_timing import time_scripted_play
 from plato_lerobot.envs import panda_tabletop as base
-from plato_lerobot.envs.registry import WORLDS, load
+from plato_lerobot.envs.registry import load, world as world_spec
 
 
 class Timed:
@@ -41,8 +41,10 @@ def play_steps_per_second(cls, world: str, seconds: float, substeps: int) -> dic
     env = cls(render_mode=None, num_substeps=substeps)
     env.reset(seed=0)
     timer = Timed(env)
+    cpu = time.process_time()
     t = time_scripted_play(env, world, seconds)
-    return {"with_play": t.with_play, "env_only": t.env_only, "sim_ms": 1e3 * timer.sim / t.steps,
+    cpu = time.process_time() - cpu
+    return {"with_play": t.with_play, "env_only": t.env_only, "per_cpu_second": t.steps / cpu, "cpu_share": cpu / t.total, "sim_ms": 1e3 * timer.sim / t.steps,
             "control_ms": 1e3 * timer.control / t.steps, "step_ms": 1e3 * t.step_time / t.steps,
             "reset_ms": 1e3 * t.reset_time / t.episodes, "episodes": t.episodes, "steps": t.steps}
 
@@ -68,12 +70,13 @@ def main() -> None:
     parser.add_argument("--tasks", default="all", help="task resets to time: comma-separated, 'all' or 'none'")
     args = parser.parse_args()
     for world in args.worlds.split(","):
-        cls = load(WORLDS[world].entry_point)
+        cls = load(world_spec(world).entry_point)
         if not issubclass(cls, base.PandaTabletopEnv):
             raise SystemExit(f"{world} is not a Panda world")
         r = play_steps_per_second(cls, world, args.seconds, args.substeps)
         print(f"{world} play: {r['with_play']:.0f} steps/s with the demonstrator and resets, {r['env_only']:.0f} steps/s "
-              f"env.step alone ({r['steps']} steps, {r['episodes']} episodes)")
+              f"env.step alone ({r['steps']} steps, {r['episodes']} episodes); {r['per_cpu_second']:.0f} steps per CPU "
+              f"second with play and resets (this process got {100 * r['cpu_share']:.0f} % of a core)")
         print(f"  per env step {r['step_ms']:.1f} ms = stepSimulation x5 {r['sim_ms']:.1f} ms + OSC x5 {r['control_ms']:.1f} ms "
               f"+ obs/P-law {r['step_ms'] - r['sim_ms'] - r['control_ms']:.1f} ms; free-play reset {r['reset_ms']:.0f} ms")
         tasks = [] if args.tasks == "none" else list(cls.TASKS) if args.tasks == "all" else args.tasks.split(",")

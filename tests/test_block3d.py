@@ -16,6 +16,7 @@ from plato_lerobot import features as F
 from plato_lerobot.envs import panda_tabletop as base
 from plato_lerobot.envs.block3d_flat import Block3DFlatEnv
 from plato_lerobot.envs.block3d_platforms import Block3DPlatformsEnv
+from plato_lerobot.envs.panda.objects import ObjectStart
 from plato_lerobot.envs.panda_tabletop import StartState
 from plato_lerobot.play.demonstrator import ScriptedPlay
 from rollouts import idle_succeeds
@@ -166,10 +167,10 @@ class ScriptedStarts(Block3DFlatEnv):
 
 def test_reset_rejects_bad_starts_and_settles():
     q = tuple(base.REST_Q)
-    good = StartState(q, (0.45, 0.15, 0.31), 0.3, (0.04, 0.03, 0.05), 0.1)
-    off_table = StartState(q, (0.45, 0.7, 0.31), 0.3, (0.04, 0.03, 0.05), 0.1)  # falls off
+    good = StartState(q, ObjectStart((0.45, 0.15, 0.31), 0.3, (0.04, 0.03, 0.05), 0.1))
+    off_table = StartState(q, ObjectStart((0.45, 0.7, 0.31), 0.3, (0.04, 0.03, 0.05), 0.1))  # falls off
     wall_top = base.TABLE_TOP_Z + base.WALL_Z_OFFSET + base.WALL_HEIGHT / 2
-    on_wall = StartState(q, (0.45, 0.3556, wall_top + 0.026), 0.0, (0.03, 0.03, 0.05), 0.1)  # not on the surface
+    on_wall = StartState(q, ObjectStart((0.45, 0.3556, wall_top + 0.026), 0.0, (0.03, 0.03, 0.05), 0.1))  # not on the surface
     env = ScriptedStarts([off_table, on_wall, good])
     obs, _ = env.reset(seed=0)
     assert env.starts == []
@@ -215,10 +216,15 @@ def test_seeding_is_reproducible():
 
 @pytest.mark.parametrize(("world", "kinds"), [("block3d_flat", ("push", "top_rotate")), ("block3d_platforms", ("push", "lift"))])
 def test_demonstrator_produces_interactions_of_every_primitive(world, kinds):
+    assert_play_touches_with_every_kind(world, kinds, seeds=6)
+
+
+def assert_play_touches_with_every_kind(world: str, kinds: tuple[str, ...], seeds: int) -> None:
+    """Scripted play over up to ``seeds`` episodes has contact frames in a primitive of each kind."""
     env = gym.make(plato_lerobot.envs.WORLDS[world], render_mode=None).unwrapped
     play = ScriptedPlay(world, np.random.default_rng(0))
     contact_frames = {kind: 0 for kind in kinds}
-    for seed in range(6):
+    for seed in range(seeds):
         obs, _ = env.reset(seed=seed)
         play.reset(obs)
         while (action := play.act(obs)) is not None:

@@ -6,7 +6,7 @@
     plato-benchmark --world block2d --preset paper --output outputs/bench_paper --device cuda
 
 Budgets override the preset: --steps, --batch-size, --hours-of-play, --episodes-per-task, --seeds 0 1 2,
---methods plato play_lmp play_gcbc plato_pre plato_r. Rerunning the same command skips every
+--methods plato play_lmp play_gcbc plato_pre plato_r gc_act gc_diffusion. Rerunning the same command skips every
 finished stage (data, each training, each evaluation) and resumes an interrupted training.
 """
 
@@ -89,7 +89,8 @@ def run_benchmark(world: str, preset: Preset, output: Path, jobs: int = 1, tsne:
         raise SystemExit(f"{output} holds a benchmark with {previous['preset']['hours_of_play']} h of play; "
                          f"use another --output for {preset.hours_of_play} h.")
     write_json(bench.out / "benchmark.json", {"world": world, "preset": as_dict(preset)})
-    keys = [RunKey(m, s) for m in preset.methods for s in preset.seeds]
+    # Seed-major order: an interrupted benchmark has every method at the first seeds, a comparable table.
+    keys = [RunKey(m, s) for s in preset.seeds for m in preset.methods]
     say(f"plato-benchmark: {world}, preset {preset.name} ({preset.description})\n"
         f"  methods {list(preset.methods)}, seeds {list(preset.seeds)}, {preset.hours_of_play} h of play, "
         f"{preset.episodes_per_task} episodes per task, output {bench.out}")

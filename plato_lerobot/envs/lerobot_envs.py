@@ -1,4 +1,5 @@
-"""The worlds as LeRobot env types (``--env.type=plato_block2d``, ``plato_block3d_flat``, ``plato_block3d_platforms``, ``plato_playroom3d``), for lerobot-eval and lerobot-train.
+"""The worlds as LeRobot env types (``--env.type=plato_block2d``, ``plato_block3d_flat``, ``plato_block3d_platforms``,
+``plato_mug3d_platforms``, ``plato_playroom3d``), for lerobot-eval and lerobot-train.
 
 LeRobot builds an env from its config with ``gym.make(config.gym_id, **config.gym_kwargs)``
 and maps the observation keys with ``features_map``: ``agent_pos`` -> ``observation.state``,
@@ -8,6 +9,11 @@ and maps the observation keys with ``features_map``: ``agent_pos`` -> ``observat
 ``--env.task`` takes one task, a comma-separated list, or ``all``: several tasks become one
 LeRobot task group each (``{task: {0: VectorEnv}}``), so a single ``lerobot-eval`` call reports
 success per task in ``eval_info.json`` (``per_group``).
+
+``--env.object_noise_std=S`` adds Gaussian noise of std S (the world's units: pixels / radians in
+Block2D, metres / radians in 3D) to the object state the policy observes
+(``environment_state``), drawn from the env's ``np_random`` at every reset and step; the world
+itself, its goal and its success check see the true state (:class:`ObjectStateNoise`).
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import importlib
 from dataclasses import dataclass, field
 
 import gymnasium as gym
+import numpy as np
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
@@ -38,12 +45,40 @@ def _features_map() -> dict[str, str]:
     return {F.ACTION: F.ACTION, **F.ENV_TO_DATASET_KEY}
 
 
+class ObjectStateNoise(gym.ObservationWrapper):
+    """Observation noise on the object state: ``environment_state + N(0, std^2)`` from the env's ``np_random``.
+
+    Only the observation is perturbed (robot state and goal are not); ``std <= 0`` returns the
+    world's observation unchanged and draws nothing, so the env's random stream is untouched.
+    """
+
+    def __init__(self, env: gym.Env, std: float):
+        super().__init__(env)
+        if std < 0:
+            raise ValueError(f"object_noise_std must be >= 0, got {std}.")
+        self.std = float(std)
+
+    def observation(self, observation: dict) -> dict:
+        if self.std <= 0.0:
+            return observation
+        observation = dict(observation)
+        objects = np.asarray(observation[F.ENV_ENVIRONMENT_STATE])
+        noise = self.np_random.normal(0.0, self.std, size=objects.shape)
+        observation[F.ENV_ENVIRONMENT_STATE] = (objects + noise).astype(objects.dtype)
+        return observation
+
+
 @dataclass
 class PlatoEnvConfig(EnvConfig):
-    """What every PLATO world shares: task selection, several tasks per call, the gym kwargs."""
+    """What every PLATO world shares: task selection, several tasks per call, the gym kwargs.
+
+    ``object_noise_std``: std of Gaussian noise on the observed object state, in the world's units
+    (0: none; :class:`ObjectStateNoise`).
+    """
 
     episode_length: int = 200  # upper bound only: a task episode ends at its goal demo's length + 50
     render_size: int = 200
+    object_noise_std: float = 0.0
 
     world = ""  # registry name (a class attribute, not a config field)
 
@@ -88,13 +123,19 @@ class PlatoEnvConfig(EnvConfig):
     def gym_kwargs(self) -> dict:
         return self.gym_kwargs_for(self.task_names()[0])
 
+    def make_task_env(self, task: str) -> gym.Env:
+        """One env of ``task`` as lerobot-eval runs it, with the object-state noise when asked for."""
+        env = gym.make(self.gym_id, disable_env_checker=True, **self.gym_kwargs_for(task))
+        return ObjectStateNoise(env, self.object_noise_std) if self.object_noise_std > 0 else env
+
     def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, gym.vector.VectorEnv]]:
         vector_env = gym.vector.AsyncVectorEnv if (use_async_envs and n_envs > 1) else gym.vector.SyncVectorEnv
         extra = {"context": "forkserver"} if vector_env is gym.vector.AsyncVectorEnv else {}
         envs = {}
+        if self.object_noise_std < 0:
+            raise ValueError(f"--env.object_noise_std must be >= 0, got {self.object_noise_std}.")
         for task in self.task_names():
-            kwargs = self.gym_kwargs_for(task)
-            make = lambda kwargs=kwargs: gym.make(self.gym_id, disable_env_checker=True, **kwargs)  # noqa: E731
+            make = lambda task=task: self.make_task_env(task)  # noqa: E731
             envs[task] = {0: vector_env([make] * n_envs, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **extra)}
         return envs
 
@@ -117,7 +158,7 @@ class Block2DEnvConfig(PlatoEnvConfig):
 
 @dataclass
 class Block3DEnvConfig(PlatoEnvConfig):
-    """What the two 3D block worlds share (15-D robot and object state, 7-D waypoint action)."""
+    """What the Panda tabletop worlds share (15-D robot and object state, 7-D waypoint action)."""
 
     fps: int = F.FPS
     fixed_mass: bool = False
@@ -144,6 +185,24 @@ class Block3DPlatformsEnvConfig(Block3DEnvConfig):
 
     world = "block3d_platforms"
     task: str | None = WORLDS["block3d_platforms"].default_task
+
+
+@EnvConfig.register_subclass(WORLDS["mug3d_platforms"].env_type)
+@dataclass
+class Mug3DPlatformsEnvConfig(Block3DEnvConfig):
+    """Mug3D-Platforms (``plato/Mug3D-Platforms-v0``). ``task``: one of ``mug3d_platforms.TASKS``, a list, or ``all``.
+
+    ``yaw_range``: ``full`` (initial mug yaw in [-pi, pi), the paper's main table and (S+)) or
+    ``subset`` ([-pi/4, pi/4], the paper's (S) cut).
+    """
+
+    world = "mug3d_platforms"
+    task: str | None = WORLDS["mug3d_platforms"].default_task
+    yaw_range: str = "full"
+    features: dict[str, PolicyFeature] = field(default_factory=lambda: _features("mug3d_platforms"))
+
+    def world_kwargs(self) -> dict:
+        return {**super().world_kwargs(), "yaw_range": self.yaw_range}
 
 
 @EnvConfig.register_subclass(WORLDS["playroom3d"].env_type)

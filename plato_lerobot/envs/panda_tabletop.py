@@ -1,14 +1,15 @@
 """The Panda tabletop worlds: a Franka Panda, a procedural tabletop and one object, in pybullet.
 
-Everything of the released ``BlockEnv3D`` / ``RobotBulletEnv`` that the two block worlds share
+Everything of the released ``BlockEnv3D`` / ``RobotBulletEnv`` that the block and mug worlds share
 (docs/reference.md, '3D worlds'): the simulation parameters, the Panda (``pybullet_data/franka_panda/panda.urdf``
 with the Franka hand; the authors' Robotiq variant is not public), the table slab and its four walls
-(optionally the four platforms), one randomised box, the 50 Hz OSC torque controller, the
+(optionally the four platforms), one randomised object (a box, or the mug), the 50 Hz OSC torque controller, the
 waypoint P-law, observations, contact, success and goal generation. The parts live in
 ``envs/panda/``: the robot and its controller (``robot.py``), the tabletop (``scene.py``), the
 object (``objects.py``) and rotation helpers (``geometry.py``); the gymnasium API, goal generation
 and blow-up handling are the world base's (``envs/base.py``). The worlds themselves
-(``block3d_flat.py``, ``block3d_platforms.py``) only name their tasks and whether they have platforms.
+(``block3d_flat.py``, ``block3d_platforms.py``, ``mug3d_platforms.py``) name their tasks, whether they have
+platforms and (the mug world) their object; ``playroom3d.py`` brings its own furniture through the same hooks.
 
 Deliberate choices (also in ``docs/notes.md``, "3D worlds"):
 
@@ -39,7 +40,7 @@ from plato_lerobot.envs.panda.geometry import *  # noqa: F403  (importable from 
 from plato_lerobot.envs.panda.objects import *  # noqa: F403
 from plato_lerobot.envs.panda.robot import *  # noqa: F403
 from plato_lerobot.envs.panda.scene import *  # noqa: F403
-from plato_lerobot.envs.panda.objects import Box, BoxStart
+from plato_lerobot.envs.panda.objects import Box, ObjectStart, TabletopObject
 from plato_lerobot.envs.panda.robot import GRIPPER_CLOSED, REST_Q, PandaRobot
 from plato_lerobot.envs.panda.scene import (
     FRAME_SKIP, NUM_SUBSTEPS, SETTLE_SIM_STEPS, START_SETTLE_STEPS, SURFACE_CENTER, TABLE_TOP_Z, Tabletop,
@@ -64,19 +65,7 @@ class StartState:
     """Everything a reset draws; building the world from it reproduces the start exactly."""
 
     robot_q: tuple[float, ...]  # 7 arm joints (gripper open)
-    box_pos: tuple[float, float, float]
-    box_yaw: float
-    box_size: tuple[float, float, float]
-    box_mass: float
-
-    @property
-    def box(self) -> BoxStart:
-        return BoxStart(self.box_pos, self.box_yaw, self.box_size, self.box_mass)
-
-    @property
-    def object_start(self) -> BoxStart:
-        """What the world's object builds itself from (``Box.build``)."""
-        return self.box
+    object: ObjectStart  # what the world's object draws and builds from (Playroom3D: a PlayroomStart)
 
 
 def push_tasks() -> dict[str, Task]:
@@ -92,14 +81,14 @@ def is_success(task: Task, object_state: np.ndarray, goal: np.ndarray) -> bool:
 
 
 class PandaTabletopEnv(PlayWorldEnv):
-    """Base of the 3D block worlds; subclasses set ``TASKS``, ``PLATFORMS`` and ``WORLD_NAME``.
+    """Base of the Panda tabletop worlds; subclasses set ``TASKS``, ``PLATFORMS`` and ``WORLD_NAME``.
 
     The world is a :class:`~plato_lerobot.envs.panda.robot.PandaRobot` (``self.robot``), a
     :class:`~plato_lerobot.envs.panda.scene.Tabletop` (``self.scene``) and one object
-    (``self.object``, a :class:`~plato_lerobot.envs.panda.objects.Box` here). A world with other
-    furniture or objects overrides ``_make_scene`` / ``_make_object`` (each with the Tabletop's and
-    the Box's methods), ``_start_state`` (its start record, with an ``object_start``),
-    ``_connect_objects`` and ``_contact_bodies`` (Playroom3D does).
+    (``self.object``, a :class:`~plato_lerobot.envs.panda.objects.Box`). A world with another object or
+    other furniture overrides the hooks below ``__init__`` (docs/adding_a_world.md, "A Panda world"):
+    ``_make_object`` and ``_make_scene`` (Mug3D-Platforms, Playroom3D), ``_placeholder_start``,
+    ``_connect_objects`` and ``_contact_bodies`` (Playroom3D).
     """
 
     AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES = AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES
@@ -108,6 +97,7 @@ class PandaTabletopEnv(PlayWorldEnv):
     GOAL_DEMO_STOPS_ON_BLOWUP = True
     TASKS: dict[str, Task] = {}
     PLATFORMS = False
+    START_FRACTION: float | None = None  # central part of the surface the object starts in (None: the tabletop's)
     WORLD_NAME = "block3d"
     CAMERA_EYE, CAMERA_TARGET = (0.80, -0.22, 0.78), (0.40, 0.14, TABLE_TOP_Z)  # render()'s camera
 
@@ -137,21 +127,18 @@ class PandaTabletopEnv(PlayWorldEnv):
         self.walls: list[int] = []
         super().__init__(task, render_mode, render_size)
 
-    # --- What stands on the table (a world with other furniture overrides these) ---------------
-    def _make_scene(self):
-        return Tabletop(platforms=self.PLATFORMS)
-
-    def _make_object(self):
+    # --- What stands on the table (the hooks a world with other objects or furniture overrides) ---
+    def _make_object(self) -> TabletopObject:
+        """The world's object (called once, in ``__init__``)."""
         return Box()
 
-    def _start_state(self, robot_q: tuple[float, ...], object_start):
-        """The world's start record from the robot joints and the object's start."""
-        box = object_start
-        return StartState(robot_q, box.pos, box.yaw, box.size, box.mass)
+    def _make_scene(self) -> Tabletop:
+        """The furniture: anything with the Tabletop's ``build``, ``start_area`` and ``outside``."""
+        return Tabletop(platforms=self.PLATFORMS, start_fraction=self.START_FRACTION)
 
-    def _placeholder_start(self):
-        """Any valid start: the world is built from it once before the first IK robot start."""
-        return StartState(tuple(REST_Q), (0.42, 0.13, 0.3), 0.0, (0.04, 0.04, 0.04), 0.1)
+    def _placeholder_start(self) -> StartState:
+        """Any valid start: the world is built from it once, before the first IK robot start."""
+        return StartState(tuple(REST_Q), ObjectStart((0.42, 0.13, 0.3), 0.0, (0.04, 0.04, 0.04), 0.1))
 
     def _connect_objects(self) -> None:
         """After the object is built: collision filters between it and the scene (none here)."""
@@ -161,6 +148,7 @@ class PandaTabletopEnv(PlayWorldEnv):
         return [self.object.body]
 
     # --- The object (what tests and tools read) ----------------------------------------------
+
     @property
     def box(self) -> int | None:
         """pybullet id of the box (None before reset / after close)."""
@@ -196,7 +184,7 @@ class PandaTabletopEnv(PlayWorldEnv):
         self.robot.load(b, ignore_visual_shapes=self.render_mode is None and not self.gui)
         self.robot.pass_through(self.walls)
         self.robot.set_joints(start.robot_q)
-        self.object.build(b, start.object_start)
+        self.object.build(b, start.object)
         self._connect_objects()
         if self.gui:
             b.configureDebugVisualizer(pybullet.COV_ENABLE_RENDERING, 1)
@@ -216,11 +204,11 @@ class PandaTabletopEnv(PlayWorldEnv):
     def _draw_start(self) -> StartState:
         rng = self.np_random
         low, high = self._start_box()
-        object_start = self.object.draw_start(rng, low, high, self.fixed_mass)
+        drawn = self.object.draw_start(rng, low, high, self.fixed_mass)
         robot_q = tuple(REST_Q)
         if self.randomize_robot_start:
             robot_q = self._robot_start_q(rng.uniform(low, high))
-        return self._start_state(robot_q, object_start)
+        return StartState(robot_q, drawn)
 
     def _robot_start_q(self, xy: np.ndarray) -> tuple[float, ...]:
         """Released robot start: IK-place the gripper above ``xy`` at surface + 0.35 m, pointing down."""
@@ -230,7 +218,7 @@ class PandaTabletopEnv(PlayWorldEnv):
         return self.robot.start_q(xy)
 
     def _start_is_valid(self) -> bool:
-        """The settled box is upright, at rest on the surface, and the robot does not touch it."""
+        """The settled object is upright, at rest on the surface, and the robot does not touch it."""
         return self.object.is_settled(self.object_state()) and not self.in_contact() and not self._escaped()
 
     # --- Control -----------------------------------------------------------------------------
@@ -263,7 +251,7 @@ class PandaTabletopEnv(PlayWorldEnv):
         return self.object.state()
 
     def in_contact(self) -> bool:
-        """Any contact between any robot link and the object (docs/reference.md, '3D contact')."""
+        """Any contact between any robot link and the object, or the bodies ``_contact_bodies`` names (docs/reference.md, '3D contact')."""
         return any(self.bullet.getContactPoints(bodyA=self.robot.body, bodyB=body) for body in self._contact_bodies())
 
     def _outside(self, obs: dict[str, np.ndarray]) -> bool:

@@ -8,8 +8,6 @@ released drawer "carry" rule (docs/reference.md, 'Playroom3D').
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pybullet
 
@@ -20,7 +18,7 @@ from plato_lerobot.envs.panda.playroom import (
 )
 from plato_lerobot.envs.panda.robot import REST_Q
 from plato_lerobot.envs.panda.scene import FRAME_SKIP, NUM_SUBSTEPS
-from plato_lerobot.envs.panda_tabletop import PandaTabletopEnv
+from plato_lerobot.envs.panda_tabletop import PandaTabletopEnv, StartState
 from plato_lerobot.envs.registry import WORLDS
 
 # --- Success tests (docs/reference.md, 'Success tests') -------------------------------------------
@@ -45,14 +43,6 @@ TASKS = {
 TASK_STARTS = {"from_cabinet": "cabinet", "from_drawer": "drawer"}
 
 _SPEC = WORLDS["playroom3d"]
-
-
-@dataclass(frozen=True)
-class StartState:
-    """Everything a Playroom3D reset draws: the robot's arm joints and the objects' start."""
-
-    robot_q: tuple[float, ...]
-    object_start: PlayroomStart
 
 
 class Playroom3DEnv(PandaTabletopEnv):
@@ -139,9 +129,6 @@ class Playroom3DEnv(PandaTabletopEnv):
 
     def _make_object(self) -> Playroom:
         return Playroom(self._start_in)
-
-    def _start_state(self, robot_q, object_start) -> StartState:
-        return StartState(robot_q, object_start)
 
     def _placeholder_start(self) -> StartState:
         box = BoxStart((0.33, 0.03, 0.31), 0.0, (0.04, 0.04, 0.04), 0.1)

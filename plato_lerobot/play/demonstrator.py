@@ -3,8 +3,8 @@
 An episode is one env reset. The demonstrator draws how many primitives to chain (3-5, or the
 library's ``CHAIN_LENGTH``), and before each one looks at the current scene, lists the feasible
 primitives, draws one kind (push, pull, tip, ...) uniformly, then one of its feasible sides (or,
-where the library has ``choice_weights``, one feasible primitive with those weights: Playroom3D's
-sequential meta-policy), and its random parameters, and runs it (reach, act, wait, retreat) until
+where the library has ``draw_choice``, one feasible primitive by its released weights: Mug3D's
+kinds, Playroom3D's sequential meta-policy, which looks at the previous choice), and its random parameters, and runs it (reach, act, wait, retreat) until
 it finishes or times out. The episode ends when the chain is done
 or nothing is feasible. Keyboard play exposes the same ``reset`` / ``act`` / ``task`` interface,
 so the recorder writes both the same way.
@@ -70,10 +70,9 @@ class ScriptedPlay:
         choices = self.library.feasible_choices(scene)
         if not choices:
             return False
-        weights = getattr(self.library, "choice_weights", None)
-        if weights is not None:
-            p = weights(choices, self.previous)
-            choice = choices[self.rng.choice(len(choices), p=p / p.sum())]
+        draw = getattr(self.library, "draw_choice", None)  # a library with its own weights (Mug3D's, Playroom3D's released ones)
+        if draw is not None:
+            choice = draw(scene, choices, self.rng, self.previous)
         else:
             kinds = sorted({c.kind for c in choices})
             kind = kinds[self.rng.integers(len(kinds))]

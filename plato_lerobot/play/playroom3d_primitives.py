@@ -126,6 +126,12 @@ def choice_weights(choices: list[Choice], previous: Choice | None) -> np.ndarray
     return np.array(weights)
 
 
+def draw_choice(scene: PlayroomScene, choices: list[Choice], rng: np.random.Generator, previous: Choice | None = None) -> Choice:
+    """The released weighted sequential meta-policy (``choice_weights``), for the demonstrator."""
+    p = choice_weights(choices, previous)
+    return choices[rng.choice(len(choices), p=p / p.sum())]
+
+
 # --- Primitives -----------------------------------------------------------------------------------
 
 def push(scene: PlayroomScene, choice: Choice, rng, retreat_distance: float) -> Waypoints:
@@ -269,5 +275,5 @@ def make_primitive(scene: PlayroomScene, choice: Choice, rng: np.random.Generato
 
 library = SimpleNamespace(
     Scene=PlayroomScene, feasible_choices=feasible_choices, make_primitive=make_primitive,
-    choice_weights=choice_weights, CHAIN_LENGTH=CHAIN_LENGTH, KINDS=(PUSH, TO, FROM, DRAWER, CABINET),
+    draw_choice=draw_choice, CHAIN_LENGTH=CHAIN_LENGTH, KINDS=(PUSH, TO, FROM, DRAWER, CABINET),
 )

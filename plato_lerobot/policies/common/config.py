@@ -13,9 +13,11 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.noise import DEFAULT_NOISE_KEYS, check_noise_options
 
 REQUIRED_INPUTS = (OBS_STATE, OBS_ENV_STATE, OBS_GOAL)
 WINDOW_SAMPLING_MODES = ("released_code", "uniform")
+GOAL_STATISTICS = ("object_state", "goal")  # PlayConfig.goal_statistics
 GOAL_MODES = ("paper", "released_code")
 
 
@@ -52,12 +54,26 @@ class PlayConfig(PreTrainedConfig):
             the scene are the changepoints (keyframe weighting, Wen et al., ICML 2021). 1 is the
             released code's plain mean; the default 30 and its ablation are in docs/notes.md ("The
             copycat problem").
+        goal_statistics: whose statistics normalise the goal. ``object_state`` (default, as the
+            released code): ``observation.environment_state``'s, since a goal is an object state;
+            ``goal``: ``observation.goal``'s own, i.e. those of the post-interaction states
+            plato-segment writes. In the 3D worlds those states are nearly at rest, so their
+            velocity entries have standard deviations 20-50x smaller than the play's, and the goals
+            the samplers draw (object states anywhere in the play) reach 100 standard deviations:
+            PLATO's KL then blew up (docs/training.md, "Goal statistics").
         windows_per_frame: training windows drawn for each frame that LeRobot's DataLoader delivers;
             the networks see ``batch_size x windows_per_frame`` windows (the learning rate goes with
             that number). LeRobot loads every column of every frame of a batch while the policy only
             uses the frames' indices as seeds, which costs 17-36 % of a step on one core at batch
             128; ``--batch_size=16 --policy.windows_per_frame=8`` draws 128 windows per step for an
             eighth of the loading (docs/training.md).
+        state_noise_std: std of Gaussian noise added to the normalised ``state_noise_keys`` of every
+            training window (all its frames, the encoders' inputs included; the action targets never),
+            in units of each entry's dataset std (MEAN_STD); 0 (default) disables it. Training only
+            (:mod:`plato_lerobot.policies.common.noise`; the world-side counterpart is
+            ``--env.object_noise_std``).
+        state_noise_keys: which of ``observation.state``, ``observation.environment_state`` and
+            ``observation.goal`` get the noise (default: robot and object state).
         optimizer_*: Adam as in the released trainer (docs/reference.md, 'Optimisation'): lr 2e-4/512
             per sample, i.e. 4e-4 at batch 1024. They are policy fields because lerobot-train ignores
             ``--optimizer.*`` while ``use_policy_training_preset`` is true (the default); scale the lr with
@@ -76,7 +92,10 @@ class PlayConfig(PreTrainedConfig):
     masked_policy_inputs: list[str] = field(default_factory=list)
     masked_input_dropout: float = 0.0
     changepoint_weight: float = 30.0
+    goal_statistics: str = "object_state"
     windows_per_frame: int = 1
+    state_noise_std: float = 0.0
+    state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
 
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
@@ -104,8 +123,11 @@ class PlayConfig(PreTrainedConfig):
             raise ValueError(f"changepoint_weight must be > 0, got {self.changepoint_weight}.")
         if not 0.0 <= self.masked_input_dropout < 1.0:
             raise ValueError(f"masked_input_dropout must be in [0, 1), got {self.masked_input_dropout}.")
+        if self.goal_statistics not in GOAL_STATISTICS:
+            raise ValueError(f"goal_statistics must be one of {GOAL_STATISTICS}, got {self.goal_statistics!r}.")
         if self.window_sampling not in WINDOW_SAMPLING_MODES:
             raise ValueError(f"window_sampling must be one of {WINDOW_SAMPLING_MODES}, got {self.window_sampling!r}.")
+        check_noise_options(self.state_noise_std, self.state_noise_keys)
 
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(

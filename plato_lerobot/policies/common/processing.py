@@ -1,7 +1,8 @@
 """Pre/post-processors shared by the three policies: LeRobot's default pipeline pair.
 
-Rename -> batch -> device -> normalise (states, object states, goals, each with its own
-statistics), and unnormalise -> cpu. The goal is not batched by LeRobot's batch step when it
+Rename -> batch -> device -> normalise (robot state, object state and goal; the goal with the
+object state's statistics unless ``goal_statistics="goal"``; a constant feature with std 1), and
+unnormalise -> cpu. The goal is not batched by LeRobot's batch step when it
 is 1-D (LeRobot 0.6.1 batches only state, environment state and images); the policy broadcasts
 it itself.
 """
@@ -15,6 +16,25 @@ import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.processor import PolicyAction, PolicyProcessorPipeline, make_default_pre_post_processors
 
+from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL
+
+
+def normalising_stats(stats: dict | None, goal_statistics: str) -> dict | None:
+    """The statistics every policy normalises with: the dataset's, goal rule applied, constants guarded.
+
+    Used for the processors (saved with the checkpoint, so lerobot-eval normalises the world's goal
+    the same way), for the training windows and for hindsight goals, so all three agree.
+    """
+    return guard_constant_features(goal_normalising_stats(stats, goal_statistics))
+
+
+def goal_normalising_stats(stats: dict | None, goal_statistics: str) -> dict | None:
+    """The dataset statistics with the goal's replaced by the object state's (``goal_statistics="object_state"``,
+    docs/training.md, "Goal statistics")."""
+    if stats is None or goal_statistics == "goal" or OBS_ENV_STATE not in stats:
+        return stats
+    return {**stats, OBS_GOAL: dict(stats[OBS_ENV_STATE])}
+
 
 MIN_STD = 1e-6  # a feature whose dataset std is below this is constant: normalise it with std 1
 
@@ -25,9 +45,8 @@ def guard_constant_features(stats: dict | None) -> dict | None:
     LeRobot normalises with ``(x - mean) / (std + 1e-8)``. For a constant feature (the 3D worlds'
     waypoint roll is always pi) the float32 mean can miss the constant by ~1e-5 (Playroom3D's smoke
     play: mean 3.1416004 for pi), which that turns into a normalised value of about -700 and NaN
-    losses within two steps. With std 1 the feature normalises to ~0, as intended. Training
-    (``NormalisedFrames``) and the processors saved with a checkpoint both use this, so train and
-    evaluation normalise alike; stats where no feature is constant are returned unchanged.
+    losses within two steps. With std 1 the feature normalises to ~0, as intended (the released code
+    sets such a std to 1 too). Stats where no feature is constant are returned unchanged.
     """
     if not stats:
         return stats
@@ -53,4 +72,5 @@ def make_play_pre_post_processors(
     PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
-    return make_default_pre_post_processors(config, guard_constant_features(dataset_stats), normalizer_device=config.device)
+    return make_default_pre_post_processors(config, normalising_stats(dataset_stats, config.goal_statistics),
+                                            normalizer_device=config.device)

@@ -30,6 +30,7 @@ from lerobot.policies.factory import get_policy_class, make_policy, make_pre_pos
 from lerobot.processor import PolicyProcessorPipeline
 from plato_lerobot import features as F
 from plato_lerobot.envs.lerobot_envs import Block2DEnvConfig, ObjectStateNoise
+from plato_lerobot.envs.registry import WORLDS
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.batching import Windows
 from plato_lerobot.policies.common.goal_conditioning import AppendGoalStep, HindsightGoals
@@ -269,9 +270,9 @@ def test_play_methods_state_noise_changes_only_the_chosen_keys(play, policy_type
 # --- world-side object noise ------------------------------------------------------------------
 
 
-def test_env_object_noise_perturbs_only_the_observed_object_state():
-    def rollout(std: float, steps: int = 5):
-        env = Block2DEnvConfig(task="push_left", object_noise_std=std).make_task_env("push_left")
+def test_env_object_noise_perturbs_only_the_observed_object_position_and_angle():
+    def rollout(steps: int = 5, **noise):
+        env = Block2DEnvConfig(task="push_left", **noise).make_task_env("push_left")
         obs, _ = env.reset(seed=3)
         seen, action = [obs], (env.action_space.low + env.action_space.high) / 2
         for _ in range(steps):
@@ -279,23 +280,33 @@ def test_env_object_noise_perturbs_only_the_observed_object_state():
         env.close()
         return seen
 
+    def object_delta(noisy):
+        return np.stack([n[F.ENV_ENVIRONMENT_STATE] - c[F.ENV_ENVIRONMENT_STATE] for c, n in zip(zero, noisy)])
+
     bare = gym.make("plato/Block2D-v0", task="push_left")
     obs, _ = bare.reset(seed=3)
-    zero = rollout(0.0)
+    zero = rollout()
     for key in obs:
         np.testing.assert_array_equal(zero[0][key], obs[key])  # 0: exactly the world's observation
     bare.close()
-    noisy = rollout(3.0)
+    noisy = rollout(object_noise_std=3.0)
     for clean, perturbed in zip(zero, noisy):
         np.testing.assert_array_equal(clean[F.ENV_AGENT_POS], perturbed[F.ENV_AGENT_POS])
         np.testing.assert_array_equal(clean[F.ENV_GOAL], perturbed[F.ENV_GOAL])
-    delta = np.concatenate([n[F.ENV_ENVIRONMENT_STATE] - c[F.ENV_ENVIRONMENT_STATE] for c, n in zip(zero, noisy)])
-    assert 1.5 < delta.std() < 4.5 and noisy[0][F.ENV_ENVIRONMENT_STATE].dtype == np.float32
+    names = list(WORLDS["block2d"].environment_state_names)
+    position, angle = [names.index("x"), names.index("y")], names.index("angle")
+    delta = object_delta(noisy)
+    assert 1.5 < delta[:, position].std() < 4.5 and noisy[0][F.ENV_ENVIRONMENT_STATE].dtype == np.float32
+    others = [i for i in range(len(names)) if i not in position]
+    assert np.all(np.abs(delta[:, others]) < 1e-3), "velocities, angle and size stay exact"
+    turned = object_delta(rollout(object_angle_noise_std=0.1))
+    assert 0.04 < turned[:, angle].std() < 0.2 and np.all(np.abs(np.delete(turned, angle, axis=1)) < 1e-3)
     envs = Block2DEnvConfig(task="push_left", object_noise_std=3.0).create_envs(n_envs=1)
     assert isinstance(envs["push_left"][0].envs[0], ObjectStateNoise)
     envs["push_left"][0].close()
     with pytest.raises(ValueError, match="object_noise_std"):
-        ObjectStateNoise(gym.make("plato/Block2D-v0", task="push_left"), -1.0)
+        Block2DEnvConfig(task="push_left", object_noise_std=-1.0).create_envs(n_envs=1)
+
 
 
 # --- lerobot-train + lerobot-eval + the example, tiny -------------------------------------------

@@ -10,10 +10,12 @@ and maps the observation keys with ``features_map``: ``agent_pos`` -> ``observat
 LeRobot task group each (``{task: {0: VectorEnv}}``), so a single ``lerobot-eval`` call reports
 success per task in ``eval_info.json`` (``per_group``).
 
-``--env.object_noise_std=S`` adds Gaussian noise of std S (the world's units: pixels / radians in
-Block2D, metres / radians in 3D) to the object state the policy observes
-(``environment_state``), drawn from the env's ``np_random`` at every reset and step; the world
-itself, its goal and its success check see the true state (:class:`ObjectStateNoise`).
+``--env.object_noise_std=S`` adds Gaussian noise of std S (the world's length unit: pixels in
+Block2D, metres in 3D) to the object's observed position, and ``--env.object_angle_noise_std=A``
+noise of std A (radians) to its observed orientation: what an object tracker gets wrong.
+Velocities, sizes and joint states stay exact. The noise is drawn from the env's ``np_random`` at
+every reset and step; the world itself, its goal and its success check see the true state
+(:class:`ObjectStateNoise`).
 """
 
 from __future__ import annotations
@@ -45,25 +47,35 @@ def _features_map() -> dict[str, str]:
     return {F.ACTION: F.ACTION, **F.ENV_TO_DATASET_KEY}
 
 
-class ObjectStateNoise(gym.ObservationWrapper):
-    """Observation noise on the object state: ``environment_state + N(0, std^2)`` from the env's ``np_random``.
+POSITION_NAMES = ("x", "y", "z")  # object-state entries a tracker's position error lands on
+ANGLE_NAMES = ("angle", "roll", "pitch", "yaw")  # ... and its orientation error
 
-    Only the observation is perturbed (robot state and goal are not); ``std <= 0`` returns the
-    world's observation unchanged and draws nothing, so the env's random stream is untouched.
+
+def object_noise_scale(world: str, position_std: float, angle_std: float = 0.0) -> np.ndarray:
+    """Per-entry noise std of ``world``'s observed object state: its position and orientation entries only."""
+    if position_std < 0 or angle_std < 0:
+        raise ValueError(f"object noise stds must be >= 0, got position {position_std}, angle {angle_std}.")
+    names = WORLDS[world].environment_state_names
+    return np.array([position_std if n in POSITION_NAMES else angle_std if n in ANGLE_NAMES else 0.0 for n in names])
+
+
+class ObjectStateNoise(gym.ObservationWrapper):
+    """Observation noise on the object state: ``environment_state + scale * N(0, 1)`` from the env's ``np_random``.
+
+    ``scale`` is one std per object-state entry (:func:`object_noise_scale`). Only the observation
+    is perturbed (robot state and goal are not).
     """
 
-    def __init__(self, env: gym.Env, std: float):
+    def __init__(self, env: gym.Env, scale: np.ndarray):
         super().__init__(env)
-        if std < 0:
-            raise ValueError(f"object_noise_std must be >= 0, got {std}.")
-        self.std = float(std)
+        self.scale = np.asarray(scale, np.float64)
+        if np.any(self.scale < 0):
+            raise ValueError(f"object noise stds must be >= 0, got {self.scale.tolist()}.")
 
     def observation(self, observation: dict) -> dict:
-        if self.std <= 0.0:
-            return observation
         observation = dict(observation)
         objects = np.asarray(observation[F.ENV_ENVIRONMENT_STATE])
-        noise = self.np_random.normal(0.0, self.std, size=objects.shape)
+        noise = self.scale * self.np_random.standard_normal(size=objects.shape)
         observation[F.ENV_ENVIRONMENT_STATE] = (objects + noise).astype(objects.dtype)
         return observation
 
@@ -72,13 +84,15 @@ class ObjectStateNoise(gym.ObservationWrapper):
 class PlatoEnvConfig(EnvConfig):
     """What every PLATO world shares: task selection, several tasks per call, the gym kwargs.
 
-    ``object_noise_std``: std of Gaussian noise on the observed object state, in the world's units
-    (0: none; :class:`ObjectStateNoise`).
+    ``object_noise_std``: std of Gaussian noise on the object's observed position, in the world's
+    length unit (pixels, metres); ``object_angle_noise_std``: on its observed orientation, in
+    radians (0: none; :class:`ObjectStateNoise`).
     """
 
     episode_length: int = 200  # upper bound only: a task episode ends at its goal demo's length + 50
     render_size: int = 200
     object_noise_std: float = 0.0
+    object_angle_noise_std: float = 0.0
 
     world = ""  # registry name (a class attribute, not a config field)
 
@@ -126,14 +140,16 @@ class PlatoEnvConfig(EnvConfig):
     def make_task_env(self, task: str) -> gym.Env:
         """One env of ``task`` as lerobot-eval runs it, with the object-state noise when asked for."""
         env = gym.make(self.gym_id, disable_env_checker=True, **self.gym_kwargs_for(task))
-        return ObjectStateNoise(env, self.object_noise_std) if self.object_noise_std > 0 else env
+        scale = object_noise_scale(self.world, self.object_noise_std, self.object_angle_noise_std)
+        return ObjectStateNoise(env, scale) if scale.any() else env
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, gym.vector.VectorEnv]]:
         vector_env = gym.vector.AsyncVectorEnv if (use_async_envs and n_envs > 1) else gym.vector.SyncVectorEnv
         extra = {"context": "forkserver"} if vector_env is gym.vector.AsyncVectorEnv else {}
         envs = {}
-        if self.object_noise_std < 0:
-            raise ValueError(f"--env.object_noise_std must be >= 0, got {self.object_noise_std}.")
+        if self.object_noise_std < 0 or self.object_angle_noise_std < 0:
+            raise ValueError(f"--env.object_noise_std and --env.object_angle_noise_std must be >= 0, got "
+                             f"{self.object_noise_std} and {self.object_angle_noise_std}.")
         for task in self.task_names():
             make = lambda task=task: self.make_task_env(task)  # noqa: E731
             envs[task] = {0: vector_env([make] * n_envs, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP, **extra)}

@@ -96,12 +96,21 @@ def config_budget(world: str, method: str) -> tuple[int, int]:
 
 @dataclass
 class RunKey:
+    """One training run. A named ``variant`` (``benchmarks/noise_study.py``'s training noise) trains
+    the method with ``extra_flags`` added, in its own folder ``runs/<method>+<variant>``."""
+
     method: str
     seed: int
+    variant: str = ""
+    extra_flags: tuple[str, ...] = ()
+
+    @property
+    def folder(self) -> str:
+        return f"{self.method}+{self.variant}" if self.variant else self.method
 
     @property
     def name(self) -> str:
-        return f"{self.method}/seed{self.seed}"
+        return f"{self.folder}/seed{self.seed}"
 
 
 class Benchmark:
@@ -127,7 +136,7 @@ class Benchmark:
         return self.out / "data" / name
 
     def run_dir(self, key: RunKey) -> Path:
-        return self.out / "runs" / key.method / f"seed{key.seed}"
+        return self.out / "runs" / key.folder / f"seed{key.seed}"
 
     def checkpoint(self, key: RunKey) -> Path:
         return self.run_dir(key) / "train" / "checkpoints" / "last" / "pretrained_model"
@@ -234,19 +243,19 @@ class Benchmark:
             save_freq = steps if steps <= 2000 else max(steps // 4, 1)
             args = [
                 command_path("lerobot-train"), f"--policy.type={key.method}", f"--dataset.repo_id={repo_id}",
-                f"--dataset.root={root}", *self.policy_flags(key.method),
+                f"--dataset.root={root}", *self.policy_flags(key.method), *key.extra_flags,
                 f"--policy.device={self.preset.device}", "--policy.push_to_hub=false", f"--batch_size={batch}",
                 f"--steps={steps}", f"--save_freq={save_freq}", f"--log_freq={min(self.preset.log_freq, steps)}",
                 f"--num_workers={self.preset.num_workers}", f"--seed={key.seed}", f"--output_dir={out}",
-                f"--job_name={key.method}_seed{key.seed}", "--wandb.enable=false",
+                f"--job_name={key.folder}_seed{key.seed}", "--wandb.enable=false",
             ]
             resumed = False
-        log_name = f"train_{key.method}_seed{key.seed}"
+        log_name = f"train_{key.folder}_seed{key.seed}"
         text, seconds = self.execute(f"train {key.name}", args, log_name, progress=True)
         l1 = [float(m["l1"]) for line in text.splitlines() if (m := L1_LINE.search(line))]
         windows = self.windows_per_frame(key.method)
         result = {"method": key.method, "seed": key.seed, "steps": steps, "batch_size": batch,
-                  "train_s": seconds, "resumed": resumed, "policy_flags": self.policy_flags(key.method),
+                  "train_s": seconds, "resumed": resumed, "policy_flags": [*self.policy_flags(key.method), *key.extra_flags],
                   "windows_per_frame": windows, "final_l1": l1[-1] if l1 else None,
                   **throughput(text, batch * windows, steps, seconds)}
         write_json(done, result)
@@ -255,23 +264,25 @@ class Benchmark:
 
     # --- evaluation ----------------------------------------------------------------------
 
-    def evaluate(self, key: RunKey) -> dict:
+    def evaluate(self, key: RunKey, env_flags: tuple[str, ...] = (), label: str = "eval") -> dict:
+        """lerobot-eval on every task; ``env_flags`` (``--env.*``) and ``label`` name another evaluation of
+        the same checkpoint (``runs/.../<label>``, e.g. under world noise)."""
         run = self.run_dir(key)
-        done = run / "eval.done.json"
+        done = run / f"{label}.done.json"
         if (result := read_json(done)) is not None:
             self.say(f"  eval {key.name}: done before, kept")
             return result
-        out = run / "eval"
+        out = run / label
         if out.exists():
             shutil.rmtree(out)
         n = self.preset.episodes_per_task
         batch = max(1, min(self.preset.eval_batch_size, n))
         self.say(f"  eval {key.name}: all tasks in one lerobot-eval call, {n} episodes each (batch {batch})")
-        log_name = f"eval_{key.method}_seed{key.seed}"
+        log_name = f"{label}_{key.folder}_seed{key.seed}"
         try:
             if self.single_task_calls:
                 raise StageFailed("task 'all' not supported (seen before)")
-            _, seconds = self.execute(f"eval {key.name}", self.eval_args(key, "all", n, batch, out), log_name,
+            _, seconds = self.execute(f"eval {key.name}", self.eval_args(key, "all", n, batch, out, env_flags), log_name,
                                       progress=True)
             info = json.loads((out / "eval_info.json").read_text())
         except StageFailed as error:
@@ -282,7 +293,7 @@ class Benchmark:
             self.say("    this env type takes one task per call: one lerobot-eval call per task")
             seconds, info = 0.0, {"per_task": [], "per_group": {}, "overall": {}}
             for task in self.tasks:
-                _, took = self.execute(f"eval {key.name} {task}", self.eval_args(key, task, n, batch, out / task),
+                _, took = self.execute(f"eval {key.name} {task}", self.eval_args(key, task, n, batch, out / task, env_flags),
                                        f"{log_name}_{task}", progress=True)
                 seconds += took
                 part = json.loads((out / task / "eval_info.json").read_text())
@@ -291,7 +302,8 @@ class Benchmark:
                 info["per_group"][task] = part["overall"]
             successes = [s for e in info["per_task"] for s in e["metrics"]["successes"]]
             info["overall"] = {"pc_success": 100.0 * sum(successes) / max(len(successes), 1)}
-        result = {"method": key.method, "seed": key.seed, "eval_s": seconds, **parse_eval_info(info)}
+        result = {"method": key.method, "seed": key.seed, "variant": key.variant, "env_flags": list(env_flags),
+                  "eval_s": seconds, **parse_eval_info(info)}
         write_json(done, result)
         summary = ", ".join(f"{t} {v['success']:.0%}" for t, v in result["tasks"].items())
         self.say(f"    done in {seconds:.0f} s: {summary}")
@@ -313,19 +325,19 @@ class Benchmark:
         tmp = run / "diagnose.partial.json"  # write_json uses diagnose.json.tmp
         self.execute(f"diagnose {key.name}", [command_path("plato-diagnose"), f"--checkpoint={self.checkpoint(key)}",
                                              f"--episodes={episodes}", f"--output={tmp}"],
-                     f"diagnose_{key.method}_seed{key.seed}", progress=True)
+                     f"diagnose_{key.folder}_seed{key.seed}", progress=True)
         report = {"method": key.method, "seed": key.seed, **read_json(tmp)}
         write_json(done, report)
         tmp.unlink()
         return report
 
-    def eval_args(self, key: RunKey, task: str, n: int, batch: int, out: Path) -> list[str]:
+    def eval_args(self, key: RunKey, task: str, n: int, batch: int, out: Path, env_flags: tuple[str, ...] = ()) -> list[str]:
         return [
             command_path("lerobot-eval"), f"--policy.path={self.checkpoint(key)}", f"--env.type={self.env_type}",
             f"--env.task={task}", f"--eval.n_episodes={n}", f"--eval.batch_size={batch}",
             # Async envs spawn one forkserver process per env and task: minutes of imports on 2 cores.
             "--eval.use_async_envs=false", f"--policy.device={self.preset.device}", f"--output_dir={out}",
-            f"--seed={100_000 + key.seed}",
+            f"--seed={100_000 + key.seed}", *env_flags,
         ]
 
     @property

@@ -201,3 +201,21 @@ def test_lerobot_train_refuses_dataset_episodes_with_the_command_that_makes_the_
     log = lerobot_train(subset, tmp_path / "subset_out", "--steps=1", "--save_freq=1", repo_id="local/segmented_subset")
     info = json.loads((subset / "meta" / "info.json").read_text())
     assert info["total_episodes"] == 2  # ... and PLATO trains on it
+
+
+def test_every_world_has_a_train_config_per_method_that_lerobot_train_parses():
+    """configs/<world>/<method>.json: one per benchmark method; the gc_* ones (LeRobot's configs under
+    ours) parse as lerobot-train --config_path (about 1 s each; the play methods' settings reach
+    lerobot-train as --policy flags in every benchmark test)."""
+    import draccus
+    from lerobot.configs.train import TrainPipelineConfig
+
+    from plato_lerobot.benchmark.presets import GC_METHODS, METHODS
+
+    folders = sorted(p for p in (Path(__file__).parents[1] / "configs").iterdir() if p.is_dir())
+    assert folders
+    for folder in folders:
+        assert sorted(p.stem for p in folder.glob("*.json")) == sorted(METHODS), folder
+        for method in GC_METHODS:
+            config = draccus.parse(TrainPipelineConfig, config_path=str(folder / f"{method}.json"), args=["--policy.device=cpu"])
+            assert config.policy.type == method and config.steps > 0 and config.batch_size > 0

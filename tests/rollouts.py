@@ -18,3 +18,19 @@ def idle_succeeds(env, seed: int, hold_still, expected_goal: np.ndarray) -> bool
     while not (terminated or truncated):
         obs, _, terminated, truncated, info = env.step(hold_still(obs))
     return bool(info[F.INFO_IS_SUCCESS])
+
+
+def panda_hold_still(obs: dict) -> np.ndarray:
+    """The do-nothing policy of the Panda worlds: a waypoint at the end-effector's own pose and gripper."""
+    agent = obs[F.ENV_AGENT_POS]
+    return np.array([*agent[0:6], agent[12]], np.float32)
+
+
+def replay(env, demo) -> tuple[dict, dict]:
+    """Step ``env`` through the waypoints ``demo`` until the episode ends; the last observation and info."""
+    obs, info = {}, {}
+    for action in demo:
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+    return obs, info

@@ -19,16 +19,10 @@ from plato_lerobot.envs.block3d_platforms import Block3DPlatformsEnv
 from plato_lerobot.envs.panda.objects import ObjectStart
 from plato_lerobot.envs.panda_tabletop import StartState
 from plato_lerobot.play.demonstrator import ScriptedPlay
-from rollouts import idle_succeeds
+from rollouts import idle_succeeds, panda_hold_still as hold_still, replay
 
 WORLD_TASKS = [(Block3DFlatEnv, t) for t in Block3DFlatEnv.TASKS] + [(Block3DPlatformsEnv, t) for t in Block3DPlatformsEnv.TASKS]
 IDS = [f"{cls.WORLD_NAME}-{task}" for cls, task in WORLD_TASKS]
-
-
-def hold_still(obs: dict) -> np.ndarray:
-    """The do-nothing policy: a waypoint at the end-effector's own pose, gripper as it is."""
-    agent = obs[F.ENV_AGENT_POS]
-    return np.array([*agent[0:6], agent[12]], np.float32)
 
 
 def test_check_env():
@@ -51,15 +45,6 @@ def test_gym_make_and_observation_layout():
     free.close()
 
 
-def replay(env, demo) -> dict:
-    info = {}
-    for action in demo:
-        _, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            break
-    return info
-
-
 def check_replay(cls, task, seeds, idle_seeds):
     env, idle_env = cls(task=task, render_mode=None), cls(task=task, render_mode=None)
     successes, idle_successes = 0, 0
@@ -68,7 +53,7 @@ def check_replay(cls, task, seeds, idle_seeds):
         demo = env.goal_demo
         assert demo.ndim == 2 and demo.shape[1] == 7 and len(demo) > 0
         assert env.max_steps == len(demo) + base.EXTRA_EVAL_STEPS
-        successes += bool(replay(env, demo).get(F.INFO_IS_SUCCESS))
+        successes += bool(replay(env, demo)[1].get(F.INFO_IS_SUCCESS))
         if seed in idle_seeds:  # doing nothing, from the very same start and goal
             idle_successes += idle_succeeds(idle_env, seed, hold_still, env.goal)
     env.close()

@@ -19,12 +19,7 @@ from plato_lerobot.envs.panda import objects
 from plato_lerobot.envs.panda.geometry import euler_to_quat, quat_angle
 from plato_lerobot.envs.panda.scene import PLATFORM_TOP_Z, TABLE_TOP_Z
 from plato_lerobot.play import mug3d_primitives as prims
-from rollouts import idle_succeeds
-
-
-def hold_still(obs: dict) -> np.ndarray:
-    agent = obs[F.ENV_AGENT_POS]
-    return np.array([*agent[0:6], agent[12]], np.float32)
+from rollouts import idle_succeeds, panda_hold_still as hold_still, replay
 
 
 def test_tasks_are_the_papers_columns_and_name_the_released_primitives():
@@ -84,15 +79,6 @@ def test_free_play_start_layout_and_upright_mug():
     kinds = {c.kind for c in prims.feasible_choices(scene)}
     assert prims.PULL in kinds and not scene.on_platform
     env.close()
-
-
-def replay(env, demo) -> tuple[dict, dict]:
-    obs, info = {}, {}
-    for action in demo:
-        obs, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            break
-    return obs, info
 
 
 def check_goal(task: str, start: np.ndarray, goal: np.ndarray) -> None:

@@ -20,23 +20,9 @@ from plato_lerobot.envs.panda import playroom as room
 from plato_lerobot.envs.playroom3d import TASKS, Playroom3DEnv
 from plato_lerobot.play import playroom3d_primitives as prims
 from plato_lerobot.play.block3d_primitives import Choice
-from rollouts import idle_succeeds
+from rollouts import idle_succeeds, panda_hold_still as hold_still, replay
 
 SPEC = registry.world("playroom3d")
-
-
-def hold_still(obs: dict) -> np.ndarray:
-    agent = obs[F.ENV_AGENT_POS]
-    return np.array([*agent[0:6], agent[12]], np.float32)
-
-
-def replay(env, demo) -> dict:
-    info = {}
-    for action in demo:
-        _, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            break
-    return info
 
 
 @pytest.fixture(scope="module")
@@ -247,7 +233,7 @@ def test_goal_demo_replay_50_seeds(task):
     successes = idle = 0
     for seed in range(50):
         env.reset(seed=seed)
-        successes += bool(replay(env, env.goal_demo).get(F.INFO_IS_SUCCESS))
+        successes += bool(replay(env, env.goal_demo)[1].get(F.INFO_IS_SUCCESS))
         if seed < 5:
             idle += idle_succeeds(idle_env, seed, hold_still, env.goal)
     env.close()

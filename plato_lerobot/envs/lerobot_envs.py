@@ -174,7 +174,7 @@ class Block2DEnvConfig(PlatoEnvConfig):
 
 @dataclass
 class Block3DEnvConfig(PlatoEnvConfig):
-    """What the Panda tabletop worlds share (15-D robot and object state, 7-D waypoint action)."""
+    """What the Panda worlds share (15-D robot state, 7-D waypoint action; a 15-D object state unless the world says otherwise)."""
 
     fps: int = F.FPS
     fixed_mass: bool = False
@@ -223,18 +223,15 @@ class Mug3DPlatformsEnvConfig(Block3DEnvConfig):
 
 @EnvConfig.register_subclass(WORLDS["playroom3d"].env_type)
 @dataclass
-class Playroom3DEnvConfig(PlatoEnvConfig):
-    """Playroom3D (``plato/Playroom3D-v0``). ``task``: one of ``playroom3d.TASKS``, a comma-separated list, or ``all``."""
+class Playroom3DEnvConfig(Block3DEnvConfig):
+    """Playroom3D (``plato/Playroom3D-v0``). ``task``: one of ``playroom3d.TASKS``, a comma-separated list, or ``all``.
+
+    The object state is the block's 15 entries and the drawer's and cabinet door's joint position and velocity.
+    """
 
     world = "playroom3d"
     task: str | None = WORLDS["playroom3d"].default_task
-    fps: int = F.FPS
-    fixed_mass: bool = False
     features: dict[str, PolicyFeature] = field(default_factory=lambda: _features("playroom3d"))
-    features_map: dict[str, str] = field(default_factory=_features_map)
-
-    def world_kwargs(self) -> dict:
-        return {"fixed_mass": self.fixed_mass}
 
 
 def env_config_class(world: str) -> type[PlatoEnvConfig]:

@@ -209,6 +209,7 @@ def test_block3d_flat_smoke_benchmark(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(2500)  # over pytest's 900 s: a 3D evaluation episode costs seconds on a loaded core
 def test_mug3d_platforms_smoke_benchmark(tmp_path):
     """Mug3D-Platforms through every stage, the paper's table beside ours."""
     out = tmp_path / "smoke_mug"
@@ -217,5 +218,20 @@ def test_mug3d_platforms_smoke_benchmark(tmp_path):
     results = json.loads((out / "results.json").read_text())
     assert results["tasks"] == ["push_forward", "push_left", "push_backward", "push_right", "rotate_pos", "rotate_neg",
                                 "lift_forward", "lift_left", "lift_backward", "lift_right"]
+    for row in results["methods"]:
+        assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(3700)  # Playroom3D's task resets run a primitive and often redraw: the slowest world
+def test_playroom3d_smoke_benchmark(tmp_path):
+    """Playroom3D through every stage, the paper's table beside ours."""
+    from plato_lerobot.envs.playroom3d import TASKS
+
+    out = tmp_path / "smoke_playroom"
+    stdout = run([*benchmark_command(), "--world", "playroom3d", "--preset", "smoke", "--output", str(out)], timeout=3600)
+    assert "| PLATO (paper) |" in stdout and "Cab-C" in stdout
+    results = json.loads((out / "results.json").read_text())
+    assert results["tasks"] == list(TASKS)
     for row in results["methods"]:
         assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])

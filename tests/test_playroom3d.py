@@ -1,13 +1,12 @@
 """Playroom3D: the furniture's joints, observation, contact, tasks and success tests, goal demos, play, LeRobot wiring.
 
 Real pybullet physics throughout. The fast tests replay one seed per task; the 50-seed goal sweep,
-``check_env``, a full play episode and the smoke benchmark are ``@pytest.mark.slow``.
+``check_env`` and a full play episode are ``@pytest.mark.slow``; the smoke benchmark is in
+test_benchmark.py with the other worlds'.
 """
 
 from __future__ import annotations
 
-import json
-import sys
 
 import gymnasium as gym
 import numpy as np
@@ -260,19 +259,3 @@ def test_scripted_play_plays_every_kind_with_contact():
             break
     assert all(contact.values()), contact
     env.close()
-
-
-@pytest.mark.slow
-def test_playroom3d_smoke_benchmark(tmp_path):
-    """plato-benchmark --world playroom3d --preset smoke: every stage, the paper's table beside ours."""
-    import subprocess
-
-    out = tmp_path / "smoke_playroom"
-    command = [sys.executable, "-m", "plato_lerobot.benchmark.cli", "--world", "playroom3d", "--preset", "smoke",
-               "--output", str(out)]
-    stdout = subprocess.run(command, check=True, capture_output=True, text=True).stdout
-    assert "| PLATO (paper) |" in stdout and "Cab-C" in stdout
-    results = json.loads((out / "results.json").read_text())
-    assert results["tasks"] == list(TASKS)
-    for row in results["methods"]:
-        assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])

@@ -7,7 +7,6 @@ test_benchmark.py with the other worlds'.
 
 from __future__ import annotations
 
-
 import gymnasium as gym
 import numpy as np
 import pytest

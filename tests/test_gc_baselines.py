@@ -388,7 +388,9 @@ def test_benchmark_knows_the_gc_methods_and_keeps_the_play_presets_to_the_play_m
     bench = Benchmark(tmp_path, "block2d", PRESETS["cpu"], quiet=True)
     assert "--policy.optimizer_lr=0.003" in bench.policy_flags("play_gcbc")
     assert "--policy.windows_per_frame=8" in bench.policy_flags("play_gcbc")
-    assert not any("optimizer_lr" in f or "windows_per_frame" in f for f in bench.policy_flags("gc_act"))
+    gc_flags = bench.policy_flags("gc_act")  # configs/block2d/gc_act.json's, not the preset's
+    assert "--policy.optimizer_lr=0.0001" in gc_flags and "--policy.chunk_size=20" in gc_flags
+    assert not any(f == "--policy.optimizer_lr=0.003" or "windows_per_frame" in f for f in gc_flags)
     assert bench.windows_per_frame("gc_diffusion") == 1 and bench.windows_per_frame("plato") == 8
 
 

@@ -1,6 +1,7 @@
 """Playroom3D: the furniture's joints, observation, contact, tasks and success tests, goal demos, play, LeRobot wiring.
 
-Real pybullet physics throughout. The fast tests replay one seed per task; the 50-seed goal sweep,
+Real pybullet physics throughout. The fast tests replay one seed of one task per primitive kind
+(the other tasks' replays are slow); the 50-seed goal sweep,
 ``check_env`` and a full play episode are ``@pytest.mark.slow``; the smoke benchmark is in
 test_benchmark.py with the other worlds'.
 """
@@ -122,7 +123,11 @@ def test_preconditions_of_the_primitives(free_env):
     np.testing.assert_allclose(weights, [0.25, 0.25, 2.0, 0.3])
 
 
-@pytest.mark.parametrize("task", list(TASKS))
+# One task per kind of primitive in the default suite; the others' exact replays are slow tests.
+SAMPLE_TASKS = ("push_right", "cabinet_close", "drawer_open", "to_cabinet", "from_drawer")  # to_cabinet idles too
+
+
+@pytest.mark.parametrize("task", [t if t in SAMPLE_TASKS else pytest.param(t, marks=pytest.mark.slow) for t in TASKS])
 def test_goal_demo_replay_succeeds(task):
     """Each task's goal demo, replayed from the restored start, succeeds and ends exactly at the goal; idling fails (1 task)."""
     env = Playroom3DEnv(task=task, render_mode=None)

@@ -163,6 +163,29 @@ def wait_for(path: Path, process: subprocess.Popen, timeout: float = 120) -> Non
     assert path.exists(), f"{path} never appeared"
 
 
+def kill_while_an_episode_is_unclosed(root: Path, process: subprocess.Popen, timeout: float = 120) -> None:
+    """SIGKILL the recorder at a moment info.json counts episodes that are only in a footer-less (open)
+    data file. The recorder is frozen (SIGSTOP) while the files are read, so the check and the kill see
+    the same state: a plain kill after a wait can land just after a close, with nothing to lose."""
+    deadline = time.time() + timeout
+    while time.time() < deadline and process.poll() is None:
+        process.send_signal(signal.SIGSTOP)
+        files = sorted((root / "data").rglob("*.parquet"))
+        closed = [f for f in files if f.read_bytes()[-4:] == b"PAR1"]
+        try:
+            counted = json.loads((root / "meta" / "info.json").read_text())["total_episodes"]
+        except (OSError, ValueError, KeyError):  # caught mid-write
+            counted = 0
+        in_closed = sum(len(set(pq_column(f, "episode_index"))) for f in closed)
+        if len(closed) < len(files) and counted > in_closed:
+            process.kill()
+            process.communicate(timeout=60)
+            return
+        process.send_signal(signal.SIGCONT)
+        time.sleep(0.05)
+    raise AssertionError("the recorder never had a counted episode in an open data file")
+
+
 def data_file(root: Path, index: int) -> Path:
     return root / "data" / "chunk-000" / f"file-{index:03d}.parquet"
 
@@ -206,9 +229,8 @@ def test_sigkill_loses_only_the_unclosed_episodes_and_resume_repairs_the_tail(tm
     """A SIGKILL used to leave info.json counting episodes in footer-less files; --resume failed (ArrowInvalid)."""
     root = tmp_path / "play"
     process = start_recording(root, "--episodes", "100000", "--close-every", "1")
-    wait_for(data_file(root, 2), process)  # two closes done; the third file is open and holds >= 1 episode
-    process.kill()
-    process.communicate(timeout=60)
+    wait_for(data_file(root, 2), process)  # two closes done
+    kill_while_an_episode_is_unclosed(root, process)
     counted = json.loads((root / "meta" / "info.json").read_text())["total_episodes"]
     with pytest.raises(Exception):  # noqa: B017  (pyarrow's ArrowInvalid: "Parquet magic bytes not found")
         load(root)
@@ -253,6 +275,12 @@ def pq_rows(path: Path) -> int:
     import pyarrow.parquet as pq
 
     return pq.read_metadata(path).num_rows
+
+
+def pq_column(path: Path, name: str) -> list:
+    import pyarrow.parquet as pq
+
+    return pq.read_table(path, columns=[name]).column(name).to_pylist()
 
 
 def worker_pids(parent: int) -> list[int]:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 import lerobot_policy_plato  # noqa: F401  (registers the policy types)
 from lerobot.datasets import LeRobotDatasetMetadata
@@ -31,7 +32,7 @@ def per_sample_kl(policy, rng: np.random.Generator, draws: int, batch: int) -> d
     """KL, the sample's largest |normalised object-state input| (window or goal), its entry and the smallest stds."""
     out = {name: [] for name in ("kl", "max_input", "entry", "prior_std", "posterior_std")}
     with torch.no_grad():
-        for _ in range(draws):
+        for _ in tqdm(range(draws), desc="KL per sample", unit="batch"):
             sample = policy.draw(rng, batch)
             posterior = policy.posterior(policy.posterior_input(sample))
             first = sample.main
@@ -70,6 +71,10 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=512)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
+    if not (args.checkpoint / "config.json").exists():
+        raise SystemExit(f"{args.checkpoint} holds no config.json: pass a pretrained_model folder of lerobot-train.")
+    if not (args.dataset / "meta" / "info.json").exists():
+        raise SystemExit(f"{args.dataset} is not a LeRobotDataset folder (no meta/info.json).")
     meta = LeRobotDatasetMetadata(args.repo_id or f"local/{args.dataset.name}", root=args.dataset)
     policy_type = json.loads((args.checkpoint / "config.json").read_text())["type"]
     policy = get_policy_class(policy_type).from_pretrained(str(args.checkpoint), dataset_meta=meta)

@@ -28,6 +28,9 @@ LENGTH_UNIT = {"block2d": "px"}  # the 3D worlds: metres
 
 
 def load_benchmark(folder: Path) -> Benchmark:
+    if not (folder / "benchmark.json").exists() or not (folder / "data" / "play_segmented.done.json").exists():
+        raise SystemExit(f"{folder} is not a finished plato-benchmark folder (no benchmark.json or recorded play); "
+                         "run plato-benchmark --output it first.")
     saved = json.loads((folder / "benchmark.json").read_text())
     fields = saved["preset"]
     preset = Preset(**{**fields, "seeds": tuple(fields["seeds"]), "methods": tuple(fields["methods"])})
@@ -102,7 +105,12 @@ def main() -> None:
     parser.add_argument("--world-noise", type=float, nargs="+", default=[0.0, 5.0, 10.0])
     parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
+    if args.train_noise < 0 or any(w < 0 for w in args.world_noise):
+        raise SystemExit("--train-noise and --world-noise must be >= 0.")
     bench = load_benchmark(args.benchmark)
+    unknown = [m for m in args.methods if m not in bench.preset.methods]
+    if unknown:
+        raise SystemExit(f"{unknown} not in this benchmark's methods {list(bench.preset.methods)}: its runs are the baseline.")
     dataset = bench.play_data("play", bench.preset.hours_of_play, seed=0)  # recorded by the benchmark: kept
     keys = [pair for method in args.methods for pair in training_variants(method, args.seed, args.train_noise)]
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:

@@ -7,7 +7,11 @@ inherit them too.
 
 import os
 import shutil
+import subprocess
+import sys
 import tempfile
+
+import pytest
 
 _CACHE_ROOT = tempfile.mkdtemp(prefix="plato-tests-hf-")
 
@@ -27,3 +31,20 @@ def pytest_configure(config):
 
 def pytest_unconfigure(config):
     shutil.rmtree(_CACHE_ROOT, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def block2d_play(tmp_path_factory) -> dict:
+    """4 recorded Block2D episodes (seed 0) and their segmented copy, made once for every test module
+    that only reads them (``plato-record`` and ``plato-segment`` as subprocesses, as a user runs them)."""
+    root = tmp_path_factory.mktemp("block2d_play")
+    raw, segmented = root / "raw", root / "segmented"
+    for command in (
+        ["plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "4", "--root", str(raw),
+         "--repo-id", "local/raw", "--seed", "0"],
+        ["plato_lerobot.datasets.segment", "--input", str(raw), "--input-repo-id", "local/raw",
+         "--output", str(segmented), "--output-repo-id", "local/segmented"],
+    ):
+        done = subprocess.run([sys.executable, "-m", *command], capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"{command[0]} failed:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+    return {"raw": raw, "segmented": segmented}

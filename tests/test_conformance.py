@@ -100,15 +100,10 @@ def test_policy_save_and_from_pretrained_round_trip(policy_type, tmp_path):
 
 
 @pytest.fixture(scope="module")
-def play(tmp_path_factory) -> dict[str, Path]:
-    """4 recorded Block2D episodes, segmented, and PLATO trained on them for 2 steps."""
+def play(block2d_play, tmp_path_factory) -> dict[str, Path]:
+    """4 recorded Block2D episodes, segmented (conftest.py), and PLATO trained on them for 2 steps."""
     root = tmp_path_factory.mktemp("conformance")
-    raw, segmented, out = root / "raw", root / "segmented", root / "train"
-    python = [sys.executable, "-m"]
-    run(python + ["plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "4", "--root", str(raw),
-                  "--repo-id", "local/raw", "--seed", "0"])
-    run(python + ["plato_lerobot.datasets.segment", "--input", str(raw), "--input-repo-id", "local/raw",
-                  "--output", str(segmented), "--output-repo-id", "local/segmented"])
+    segmented, out = block2d_play["segmented"], root / "train"
     lerobot_train(segmented, out, "--steps=2", "--save_freq=2")
     return {"root": root, "segmented": segmented, "model": out / "checkpoints" / "last" / "pretrained_model"}
 

@@ -61,16 +61,9 @@ def make_config(policy_type: str, **kwargs) -> PreTrainedConfig:
 
 
 @pytest.fixture(scope="module")
-def play(tmp_path_factory) -> dict[str, Path]:
-    """A recorded Block2D play dataset (4 episodes) and its segmented copy."""
-    root = tmp_path_factory.mktemp("gc_play")
-    raw, segmented = root / "raw", root / "segmented"
-    python = [sys.executable, "-m"]
-    run(python + ["plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "4", "--root", str(raw),
-                  "--repo-id", "local/raw", "--seed", "0"])
-    run(python + ["plato_lerobot.datasets.segment", "--input", str(raw), "--input-repo-id", "local/raw",
-                  "--output", str(segmented), "--output-repo-id", "local/segmented"])
-    return {"raw": raw, "segmented": segmented, "root": root}
+def play(block2d_play, tmp_path_factory) -> dict[str, Path]:
+    """A recorded Block2D play dataset (4 episodes) and its segmented copy (conftest.py), and a folder for runs."""
+    return {**block2d_play, "root": tmp_path_factory.mktemp("gc_runs")}
 
 
 def metadata(play) -> LeRobotDatasetMetadata:

@@ -58,16 +58,9 @@ def observation(batch: int = 2, seed: int = 0) -> dict[str, torch.Tensor]:
 
 
 @pytest.fixture(scope="session")
-def play(tmp_path_factory) -> dict[str, Path]:
-    """A recorded raw Block2D play dataset and its segmented copy."""
-    root = tmp_path_factory.mktemp("play")
-    raw, segmented = root / "raw", root / "segmented"
-    python = [sys.executable, "-m"]
-    run(python + ["plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "4", "--root", str(raw),
-                  "--repo-id", "local/raw", "--seed", "0"])
-    run(python + ["plato_lerobot.datasets.segment", "--input", str(raw), "--input-repo-id", "local/raw",
-                  "--output", str(segmented), "--output-repo-id", "local/segmented"])
-    return {"raw": raw, "segmented": segmented}
+def play(block2d_play) -> dict[str, Path]:
+    """A recorded raw Block2D play dataset and its segmented copy (conftest.py)."""
+    return block2d_play
 
 
 def metadata(play, which: str = "segmented") -> LeRobotDatasetMetadata:

@@ -195,6 +195,20 @@ def test_3d_cpu_preset_evaluates_fewer_episodes_and_flags_override_it():
     assert flat.steps == block2d.steps and flat.windows_per_frame == block2d.windows_per_frame
 
 
+def test_method_steps_override_one_method_and_bad_values_name_the_form(capsys):
+    """--method-steps: an equal wall-clock budget gives ACT / Diffusion their own step count."""
+    from plato_lerobot.benchmark.cli import build_parser, resolve_preset
+
+    parser = build_parser()
+    preset = resolve_preset(parser.parse_args(["--preset", "cpu", "--output", "o", "--method-steps", "gc_act=3700",
+                                               "gc_diffusion=2200"]))
+    assert (preset.steps_for("plato"), preset.steps_for("gc_act"), preset.steps_for("gc_diffusion")) == (3000, 3700, 2200)
+    for bad in ("act=100", "gc_act=", "gc_act=-5", "gc_act"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["--output", "o", "--method-steps", bad])
+        assert "METHOD=STEPS" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_block3d_flat_smoke_benchmark(tmp_path):
     """The 3D worlds through the same stages (about 4 minutes on 2 cores)."""

@@ -389,12 +389,15 @@ def test_benchmark_knows_the_gc_methods_and_keeps_the_play_presets_to_the_play_m
 
 @pytest.mark.slow
 def test_smoke_benchmark_with_the_gc_methods(tmp_path):
-    """plato-benchmark --methods play_gcbc gc_act gc_diffusion: one table, bar chart and timing table."""
+    """plato-benchmark --methods play_gcbc gc_act gc_diffusion: one table, bar chart and timing table;
+    --method-steps gives one method its own budget."""
     out = tmp_path / "smoke"
     stdout = run([str(BIN / "plato-benchmark"), "--world", "block2d", "--preset", "smoke", "--output", str(out),
-                  "--methods", "play_gcbc", "gc_act", "gc_diffusion", "--no-tsne"], timeout=3600)
+                  "--methods", "play_gcbc", "gc_act", "gc_diffusion", "--method-steps", "gc_act=6", "--no-tsne"],
+                 timeout=3600)
     results = json.loads((out / "results.json").read_text())
     assert [row["method"] for row in results["methods"]] == ["play_gcbc", "gc_act", "gc_diffusion"]
+    assert [row["steps"] for row in results["methods"]] == [10, 6, 10]
     for row in results["methods"]:
         assert row["samples_per_s_mean"] > 0 and row["train_s_mean"] > 0
         assert all(cell["n_episodes"] == 2 for cell in row["tasks"].values())

@@ -6,7 +6,8 @@
     plato-benchmark --world block2d --preset paper --output outputs/bench_paper --device cuda
 
 Budgets override the preset: --steps, --batch-size, --hours-of-play, --episodes-per-task, --seeds 0 1 2,
---methods plato play_lmp play_gcbc plato_pre plato_r gc_act gc_diffusion. Rerunning the same command skips every
+--methods plato play_lmp play_gcbc plato_pre plato_r gc_act gc_diffusion, and --method-steps gc_act=900 for
+one method's steps (an equal wall-clock budget, docs/benchmark.md). Rerunning the same command skips every
 finished stage (data, each training, each evaluation) and resumes an interrupted training.
 """
 
@@ -38,6 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--methods", nargs="+", choices=METHODS, help="default: the preset's")
     parser.add_argument("--seeds", nargs="+", type=int, help="training seeds (default: the preset's)")
     parser.add_argument("--steps", type=int, help="training steps per run")
+    parser.add_argument("--method-steps", nargs="+", type=method_steps, metavar="METHOD=STEPS",
+                        help="training steps for single methods, overriding --steps (e.g. gc_act=900 "
+                             "gc_diffusion=1200 for an equal wall-clock budget)")
     parser.add_argument("--batch-size", type=int, help="training batch size")
     parser.add_argument("--hours-of-play", type=float, help="hours of scripted play to record (10 Hz)")
     parser.add_argument("--episodes-per-task", type=int, help="evaluation episodes per task and run")
@@ -51,9 +55,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def method_steps(text: str) -> tuple[str, int]:
+    """``METHOD=STEPS`` of --method-steps, checked."""
+    method, _, steps = text.partition("=")
+    if method not in METHODS or not steps.isdigit() or int(steps) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not METHOD=STEPS with METHOD one of {list(METHODS)} "
+                                         f"and STEPS a positive integer (e.g. gc_act=900)")
+    return method, int(steps)
+
+
 def resolve_preset(args: argparse.Namespace) -> Preset:
     preset = preset_for(args.preset, args.world).with_overrides(
-        steps=args.steps, batch_size=args.batch_size, hours_of_play=args.hours_of_play,
+        steps=args.steps, method_steps=tuple(args.method_steps) if args.method_steps else None,
+        batch_size=args.batch_size, hours_of_play=args.hours_of_play,
         episodes_per_task=args.episodes_per_task, eval_batch_size=args.eval_batch_size, device=args.device,
         seeds=tuple(args.seeds) if args.seeds else None, methods=tuple(args.methods) if args.methods else None,
     )

@@ -45,6 +45,9 @@ class Preset:
     episodes_per_task: int
     seeds: tuple[int, ...]
     methods: tuple[str, ...] = DEFAULT_METHODS
+    # Training steps for single methods, overriding ``steps``: an equal wall-clock budget for methods
+    # whose steps cost more (ACT, Diffusion Policy on CPU; docs/benchmark.md "Equal wall-clock budget").
+    method_steps: tuple[tuple[str, int], ...] = ()
     windows_per_frame: int = 1  # --policy.windows_per_frame (play methods): the networks see batch_size x this many windows
     eval_batch_size: int = 10
     device: str = "cpu"
@@ -54,6 +57,9 @@ class Preset:
     tsne_points: int = 300
     diagnose_episodes: int = 0  # plato-diagnose episodes per task and run (prior vs posterior z, ego speed); 0: none
     description: str = ""
+
+    def steps_for(self, method: str) -> int | None:
+        return dict(self.method_steps).get(method, self.steps)
 
     def with_overrides(self, **overrides) -> Preset:
         return replace(self, **{k: v for k, v in overrides.items() if v is not None})

@@ -131,6 +131,10 @@ def markdown(results: dict) -> str:
     if copy_l1 is not None:
         lines += ["", f"Copy baseline (the previous action held) on the training play: normalised L1 {copy_l1:.3f}. "
                   "A policy whose training L1 is near it has learned little beyond copying."]
+    if any(row["method"] == "gc_act" for row in results["methods"]):
+        lines += ["", "GC-ACT's L1 is ACT's own `l1_loss`, over its whole action chunk (the next 20 frames), not one "
+                  "frame; GC-Diffusion logs only its denoising loss. One sample: a window of frames for our policies, "
+                  "one frame with its action chunk for ACT and Diffusion Policy."]
     lines += ["", "Settings beyond the defaults (`--policy.*`):", ""]
     lines += [f"- {row['name']}: " + (" ".join(f"`{f}`" for f in row.get("policy_flags", [])) or "defaults")
               for row in results["methods"]]

@@ -34,7 +34,9 @@ from plato_lerobot.datasets.record import SHARDS_DIR
 BIN = Path(sys.executable).parent
 REPO_CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 LOG_LINE = re.compile(r"step:\S+ .*?updt_s:(?P<updt>[\d.]+) data_s:(?P<data>[\d.]+)")
-L1_LINE = re.compile(r"step:\S+ .*? l1:(?P<l1>[\d.]+)")
+# Our policies log ``l1`` (one action per frame); ACT logs ``l1_loss`` over its whole chunk. Both are
+# L1 of normalised actions; Diffusion Policy logs only its denoising loss, so it has no L1.
+L1_LINE = re.compile(r"step:\S+ .*? l1(?:_loss)?:(?P<l1>[\d.]+)")
 PROGRESS = re.compile(r"(\d+)/(\d+) \[")
 
 
@@ -199,7 +201,7 @@ class Benchmark:
 
     def budget(self, method: str) -> tuple[int, int]:
         steps, batch = config_budget(self.world, method)
-        return (self.preset.steps or steps), (self.preset.batch_size or batch)
+        return (self.preset.steps_for(method) or steps), (self.preset.batch_size or batch)
 
     def policy_flags(self, method: str) -> list[str]:
         """The world's config for ``method`` with the preset's learning rate, as ``--policy.*`` flags.
@@ -381,4 +383,5 @@ def parse_eval_info(info: dict) -> dict:
 def as_dict(preset: Preset) -> dict:
     value = asdict(preset)
     value["seeds"], value["methods"] = list(preset.seeds), list(preset.methods)
+    value["method_steps"] = dict(preset.method_steps)
     return value

@@ -18,23 +18,11 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
-import json
 from pathlib import Path
 
-from plato_lerobot.benchmark.presets import Preset
-from plato_lerobot.benchmark.runner import Benchmark, RunKey, write_json
+from plato_lerobot.benchmark.runner import Benchmark, RunKey, load_benchmark, write_json
 
 LENGTH_UNIT = {"block2d": "px"}  # the 3D worlds: metres
-
-
-def load_benchmark(folder: Path) -> Benchmark:
-    if not (folder / "benchmark.json").exists() or not (folder / "data" / "play_segmented.done.json").exists():
-        raise SystemExit(f"{folder} is not a finished plato-benchmark folder (no benchmark.json or recorded play); "
-                         "run plato-benchmark --output it first.")
-    saved = json.loads((folder / "benchmark.json").read_text())
-    fields = saved["preset"]
-    preset = Preset(**{**fields, "seeds": tuple(fields["seeds"]), "methods": tuple(fields["methods"])})
-    return Benchmark(folder, saved["world"], preset)
 
 
 def training_variants(method: str, seed: int, train_noise: float) -> list[tuple[RunKey, float]]:

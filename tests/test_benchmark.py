@@ -87,6 +87,24 @@ def test_rerun_keeps_finished_runs(smoke):
     assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before
 
 
+def test_ablation_retrains_with_the_flags_and_tables_both(smoke):
+    """benchmarks/ablation.py: the benchmark's PLATO run against PLATO retrained with input_clip, same seed."""
+    out, _ = smoke
+    script = str(REPO / "benchmarks" / "ablation.py")
+    stdout = run([sys.executable, script, str(out), "--method", "plato", "--name", "clip3",
+                  "--flags=--policy.input_clip=3"])
+    report = json.loads((out / "ablation_clip3.json").read_text())
+    assert [(r["variant"], r["seed"]) for r in report["rows"]] == [("benchmark", 0), ("clip3", 0)]
+    assert all(r["n_episodes"] == 2 * len(TASKS) and r["max_kl"] is not None for r in report["rows"])
+    config = json.loads((out / "runs" / "plato+clip3" / "seed0" / "train" / "checkpoints" / "last" / "pretrained_model"
+                         / "config.json").read_text())
+    assert config["input_clip"] == 3.0
+    assert "| clip3 | 0 |" in stdout and (out / "ablation_clip3.md").exists()
+    refused = subprocess.run([sys.executable, script, str(out), "--name", "x", "--flags=--steps=5"],
+                             capture_output=True, text=True, cwd=REPO)
+    assert refused.returncode != 0 and "only --policy.* flags" in refused.stderr
+
+
 def test_example_script_runs_on_the_checkpoint(smoke, tmp_path):
     out, _ = smoke
     checkpoint = out / "runs" / "plato" / "seed0" / "train" / "checkpoints" / "last" / "pretrained_model"

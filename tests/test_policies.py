@@ -223,6 +223,34 @@ def test_training_normalises_like_the_preprocessor(play, goal_statistics):
     assert (goal_statistics == "object_state") == torch.allclose(processed[OBS_GOAL], processed[OBS_ENV_STATE])
 
 
+def test_input_clip_bounds_training_and_evaluation_inputs_alike(play):
+    """``input_clip`` clamps the normalised inputs in the training frames and in select_action, so an
+    outlier (a box knocked over in 3D play) reaches the networks as a bounded value."""
+    meta = metadata(play)
+    plain = make_policy(PreTrainedConfig.get_choice_class("plato")(device="cpu"), ds_meta=meta)
+    assert plain.frames.tensors[OBS_ENV_STATE].abs().max() > 1.0  # the play has entries beyond 1 std
+    torch.manual_seed(0)
+    clipped = make_policy(PreTrainedConfig.get_choice_class("plato")(device="cpu", input_clip=1.0), ds_meta=meta)
+    for key in (OBS_STATE, OBS_ENV_STATE, OBS_GOAL):
+        assert clipped.frames.tensors[key].abs().max() <= 1.0, key
+    clipped.eval()
+    at_bound = {key: value.clamp(-1.0, 1.0) for key, value in observation(batch=1).items()}
+    at_bound[OBS_ENV_STATE][0, 0] = 1.0
+    outlier = {**at_bound, OBS_ENV_STATE: at_bound[OBS_ENV_STATE].clone()}
+    outlier[OBS_ENV_STATE][0, 0] = 160.0
+    actions = []
+    for obs in (outlier, at_bound):
+        clipped.reset()
+        actions.append(clipped.select_action(obs))
+    torch.testing.assert_close(actions[0], actions[1])
+    plain.eval()  # without the clip the outlier changes the action: the comparison above can fail
+    far = plain.select_action(outlier)
+    plain.reset()
+    assert not torch.allclose(far, plain.select_action(at_bound))
+    with pytest.raises(ValueError, match="input_clip must be >= 0"):
+        PreTrainedConfig.get_choice_class("plato")(device="cpu", input_clip=-1.0)
+
+
 def test_goal_statistics_must_be_known():
     with pytest.raises(ValueError, match="goal_statistics must be one of"):
         PreTrainedConfig.get_choice_class("plato")(device="cpu", goal_statistics="episode")

@@ -35,7 +35,7 @@ import torch
 from tqdm import tqdm
 
 from plato_lerobot import features as F
-from plato_lerobot.policies.common.batching import action_changepoints
+from plato_lerobot.policies.common.batching import action_changepoints, clip_inputs
 
 
 def load_policy(checkpoint: str):
@@ -142,6 +142,7 @@ def posterior_plan(policy, preprocess, observations: list[dict], contacts: np.nd
     frames = [observations[min(first + i, len(observations) - 1)] for i in range(horizon)]
     batches = [preprocess(to_policy(obs)) for obs in frames]
     states = torch.stack([torch.cat([b[F.OBS_STATE][0], b[F.OBS_ENV_STATE][0]]) for b in batches])[None]
+    states = clip_inputs(states, policy.config.input_clip)  # as the policy's own inputs
     with torch.no_grad():
         return policy.posterior(states).mean
 

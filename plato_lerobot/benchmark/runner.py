@@ -380,6 +380,19 @@ def parse_eval_info(info: dict) -> dict:
     return {"tasks": tasks, "videos": videos, "overall_success": info["overall"]["pc_success"] / 100.0}
 
 
+def load_benchmark(folder: Path) -> Benchmark:
+    """A finished ``plato-benchmark`` folder as it was run (its world and preset), to add runs to it."""
+    folder = Path(folder)
+    if not (folder / "benchmark.json").exists() or not (folder / "data" / "play_segmented.done.json").exists():
+        raise SystemExit(f"{folder} is not a finished plato-benchmark folder (no benchmark.json or recorded play); "
+                         "run plato-benchmark --output it first.")
+    saved = json.loads((folder / "benchmark.json").read_text())
+    fields = saved["preset"]
+    preset = Preset(**{**fields, "seeds": tuple(fields["seeds"]), "methods": tuple(fields["methods"]),
+                       "method_steps": tuple(fields.get("method_steps", {}).items())})
+    return Benchmark(folder, saved["world"], preset)
+
+
 def as_dict(preset: Preset) -> dict:
     value = asdict(preset)
     value["seeds"], value["methods"] = list(preset.seeds), list(preset.methods)

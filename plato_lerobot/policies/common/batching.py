@@ -56,7 +56,7 @@ class NormalisedFrames:
         env_state = torch.from_numpy(frames.env_state)
         observation = {OBS_STATE: torch.from_numpy(frames.state), OBS_ENV_STATE: env_state, OBS_GOAL: env_state}
         out = step(create_transition(observation=observation, action=torch.from_numpy(frames.action)))
-        normalised = out[TransitionKey.OBSERVATION]
+        normalised = {key: clip_inputs(value, config.input_clip) for key, value in out[TransitionKey.OBSERVATION].items()}
         self.tensors = {
             OBS_STATE: normalised[OBS_STATE],
             OBS_ENV_STATE: normalised[OBS_ENV_STATE],
@@ -80,6 +80,11 @@ class NormalisedFrames:
             action=self.tensors[ACTION][index],
             changepoint=self.tensors[CHANGEPOINT][index],
         )
+
+
+def clip_inputs(normalised: Tensor, bound: float) -> Tensor:
+    """``normalised`` clamped to +-``bound`` std (``input_clip``; 0: unchanged)."""
+    return normalised.clamp(-bound, bound) if bound > 0 else normalised
 
 
 def action_changepoints(action: np.ndarray, offsets: np.ndarray, tolerance: float = 1e-3) -> np.ndarray:

@@ -74,6 +74,11 @@ class PlayConfig(PreTrainedConfig):
             ``--env.object_noise_std``).
         state_noise_keys: which of ``observation.state``, ``observation.environment_state`` and
             ``observation.goal`` get the noise (default: robot and object state).
+        input_clip: clamp the normalised robot state, object state and goal to +-input_clip (in units
+            of each entry's std) before every network, in training and at evaluation alike; 0
+            (default, as released) disables it. A box knocked over in 3D play gives angular
+            velocities 160 std out, where the object-only prior's std hits its floor and one window's
+            KL reaches 1e14 (docs/training.md, "KL spikes in 3D").
         optimizer_*: Adam as in the released trainer (docs/reference.md, 'Optimisation'): lr 2e-4/512
             per sample, i.e. 4e-4 at batch 1024. They are policy fields because lerobot-train ignores
             ``--optimizer.*`` while ``use_policy_training_preset`` is true (the default); scale the lr with
@@ -96,6 +101,7 @@ class PlayConfig(PreTrainedConfig):
     windows_per_frame: int = 1
     state_noise_std: float = 0.0
     state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
+    input_clip: float = 0.0
 
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
@@ -128,6 +134,8 @@ class PlayConfig(PreTrainedConfig):
         if self.window_sampling not in WINDOW_SAMPLING_MODES:
             raise ValueError(f"window_sampling must be one of {WINDOW_SAMPLING_MODES}, got {self.window_sampling!r}.")
         check_noise_options(self.state_noise_std, self.state_noise_keys)
+        if self.input_clip < 0.0:
+            raise ValueError(f"input_clip must be >= 0 (0 disables it), got {self.input_clip}.")
 
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(

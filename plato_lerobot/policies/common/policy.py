@@ -24,7 +24,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
 from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL, OBS_STATE
-from plato_lerobot.policies.common.batching import NormalisedFrames, Windows
+from plato_lerobot.policies.common.batching import NormalisedFrames, Windows, clip_inputs
 from plato_lerobot.policies.common.config import PlayConfig
 from plato_lerobot.policies.common.networks import PosteriorEncoder, PriorEncoder, RecurrentPolicy, kl_per_sample
 from plato_lerobot.policies.common.noise import gaussian
@@ -283,9 +283,10 @@ class PlayPolicy(PreTrainedPolicy):
         for key in (OBS_STATE, OBS_ENV_STATE, OBS_GOAL):
             if key not in batch:
                 raise KeyError(f"{self.name} needs '{key}' in the observation (the world's goal arrives as '{OBS_GOAL}').")
-        robot, objects = batch[OBS_STATE], batch[OBS_ENV_STATE]
+        bound = self.config.input_clip
+        robot, objects = clip_inputs(batch[OBS_STATE], bound), clip_inputs(batch[OBS_ENV_STATE], bound)
         if self._goal is None:
-            goal = batch[OBS_GOAL]
+            goal = clip_inputs(batch[OBS_GOAL], bound)
             self._goal = goal.expand(robot.shape[0], -1) if goal.dim() == 1 else goal
         self._check_widths({OBS_STATE: robot, OBS_ENV_STATE: objects, OBS_GOAL: self._goal})
         return robot, objects, self._goal

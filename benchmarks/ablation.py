@@ -2,7 +2,7 @@
 extra ``--policy.*`` flags, scored by ``lerobot-eval`` like the benchmark's own runs.
 
     python benchmarks/ablation.py outputs/bench3d_cpu --method plato --seeds 0 1 --name input_clip10 \\
-        --flags=--policy.input_clip=10 [--jobs 2]
+        --flags=--policy.input_clip=10 [--flags=--policy.other=v ...] [--jobs 2]
 
 A learning change goes in only with such a table beside the runs it would replace (the project's
 rule for deviations from the released code). Trains ``runs/<method>+<name>/seed<k>`` with the
@@ -74,7 +74,8 @@ def main() -> None:
     parser.add_argument("--method", default="plato")
     parser.add_argument("--seeds", type=int, nargs="+", help="default: the benchmark's")
     parser.add_argument("--name", required=True, help="the variant's name (its runs: runs/<method>+<name>)")
-    parser.add_argument("--flags", nargs="+", required=True, help="--policy.* flags of the variant, each as --flags=...")
+    parser.add_argument("--flags", action="append", required=True,
+                        help="a --policy.* flag of the variant, as --flags=--policy.x=v; repeat for more")
     parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", args.name):

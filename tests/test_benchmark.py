@@ -92,13 +92,13 @@ def test_ablation_retrains_with_the_flags_and_tables_both(smoke):
     out, _ = smoke
     script = str(REPO / "benchmarks" / "ablation.py")
     stdout = run([sys.executable, script, str(out), "--method", "plato", "--name", "clip3",
-                  "--flags=--policy.input_clip=3"])
+                  "--flags=--policy.input_clip=3", "--flags=--policy.changepoint_weight=20"])
     report = json.loads((out / "ablation_clip3.json").read_text())
     assert [(r["variant"], r["seed"]) for r in report["rows"]] == [("benchmark", 0), ("clip3", 0)]
     assert all(r["n_episodes"] == 2 * len(TASKS) and r["max_kl"] is not None for r in report["rows"])
     config = json.loads((out / "runs" / "plato+clip3" / "seed0" / "train" / "checkpoints" / "last" / "pretrained_model"
                          / "config.json").read_text())
-    assert config["input_clip"] == 3.0
+    assert config["input_clip"] == 3.0 and config["changepoint_weight"] == 20.0  # both flags, repeated --flags
     assert "| clip3 | 0 |" in stdout and (out / "ablation_clip3.md").exists()
     refused = subprocess.run([sys.executable, script, str(out), "--name", "x", "--flags=--steps=5"],
                              capture_output=True, text=True, cwd=REPO)
@@ -225,6 +225,11 @@ def test_method_steps_override_one_method_and_bad_values_name_the_form(capsys):
         with pytest.raises(SystemExit):
             parser.parse_args(["--output", "o", "--method-steps", bad])
         assert "METHOD=STEPS" in capsys.readouterr().err
+    from plato_lerobot.benchmark.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["--output", "o", "--methods", "plato", "--method-steps", "gc_act=5"])
+    assert "which this run does not train" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -168,6 +168,8 @@ def main(argv: list[str] | None = None) -> None:
         detach(argv, args.output)
         return
     preset = resolve_preset(args)
+    if idle := [m for m, _ in preset.method_steps if m not in preset.methods]:
+        build_parser().error(f"--method-steps names {idle}, which this run does not train (--methods {list(preset.methods)})")
     try:
         outcome = run_benchmark(args.world, preset, args.output, jobs=args.jobs, tsne=not args.no_tsne,
                                 quiet=args.quiet)

@@ -3,18 +3,27 @@ extra ``--policy.*`` flags, scored by ``lerobot-eval`` like the benchmark's own 
 
     python benchmarks/ablation.py outputs/bench3d_cpu --method plato --seeds 0 1 --name input_clip10 \\
         --flags=--policy.input_clip=10 [--flags=--policy.other=v ...] [--jobs 2]
+    python benchmarks/ablation.py outputs/bench3d_cpu --method play_lmp play_gcbc --name input_clip10 \\
+        --flags=--policy.input_clip=10 --baseline-from docs/results/block3d_flat_cpu.json --jobs 2
 
 A learning change goes in only with such a table beside the runs it would replace (the project's
 rule for deviations from the released code). Trains ``runs/<method>+<name>/seed<k>`` with the
 flags (stages kept and resumed like the benchmark's), then writes ``ablation_<name>.md`` and
 ``.json`` into the benchmark folder: success per task and seed for the benchmark's run and the
 variant, their final training L1 and the largest KL their training logs show (a spike: over 1e6).
+
+Several methods share one pool of jobs, seed-major (an interrupted ablation has every method at
+its first seeds). ``--baseline-from`` reads the benchmark's rows from a committed results file
+(``plato-benchmark``'s ``results.json``) instead of retraining them: the pipeline is deterministic,
+so a rerun reproduces them (check one seed with ``plato-benchmark --methods M --seeds 0``); the
+file holds no per-seed L1 or KL, so those cells stay empty.
 """
 
 from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import json
 import re
 from pathlib import Path
 
@@ -39,17 +48,40 @@ def largest_logged_kl(bench: Benchmark, key: RunKey) -> float | None:
 def train_and_evaluate(bench: Benchmark, key: RunKey, dataset) -> dict:
     trained = bench.train(key, dataset)
     evaluated = bench.evaluate(key)
-    return {"variant": key.variant or "benchmark", "seed": key.seed, "success": evaluated["overall_success"],
+    return {"method": key.method, "variant": key.variant or "benchmark", "seed": key.seed, "success": evaluated["overall_success"],
             "tasks": {task: value["success"] for task, value in evaluated["tasks"].items()},
             "n_episodes": sum(value["n_episodes"] for value in evaluated["tasks"].values()),
             "final_l1": trained.get("final_l1"), "train_s": trained["train_s"], "max_kl": largest_logged_kl(bench, key)}
 
 
-def write_table(rows: list[dict], bench: Benchmark, method: str, name: str, flags: list[str]) -> Path:
+def committed_rows(path: Path, method: str, seeds: list[int]) -> list[dict]:
+    """The benchmark's rows of ``method`` from a committed ``results.json`` (per-seed task success)."""
+    table = json.loads(Path(path).read_text())
+    found = {m["method"]: m for m in table["methods"]}
+    if method not in found:
+        raise SystemExit(f"--baseline-from {path} has no {method!r} row (it has {sorted(found)}).")
+    row = found[method]
+    if missing := [s for s in seeds if s not in row["seeds"]]:
+        raise SystemExit(f"--baseline-from {path}: {method} has seeds {row['seeds']}, not {missing}.")
+    rows = []
+    for seed in seeds:
+        at = row["seeds"].index(seed)
+        tasks = {task: cell["per_seed"][at] / 100.0 for task, cell in row["tasks"].items()}
+        per_task = row["tasks"][next(iter(tasks))]["n_episodes"] // len(row["seeds"])
+        rows.append({"method": method, "variant": "benchmark", "seed": seed, "success": float(np.mean(list(tasks.values()))),
+                     "tasks": tasks, "n_episodes": per_task * len(tasks), "final_l1": None, "train_s": None,
+                     "max_kl": None, "source": str(path)})
+    return rows
+
+
+def write_table(rows: list[dict], bench: Benchmark, method: str, name: str, flags: list[str]) -> list[str]:
+    """The markdown section of one method: its benchmark rows and variant rows, per seed."""
     tasks = world_tasks(bench.world)
-    lines = [f"# Ablation `{name}`: {METHOD_NAMES.get(method, method)} on {bench.world}, preset {bench.preset.name}",
-             "", f"The benchmark's runs against the same runs trained with {' '.join(f'`{f}`' for f in flags)}: same play, "
-             f"budget and seeds, {rows[0]['n_episodes']} `lerobot-eval` episodes per run. Success %.", "",
+    source = {r["source"] for r in rows if r.get("source")}
+    lines = [f"## {METHOD_NAMES.get(method, method)}", "",
+             f"The benchmark's runs against the same runs trained with {' '.join(f'`{f}`' for f in flags)}: same play, "
+             f"budget and seeds, {rows[-1]['n_episodes']} `lerobot-eval` episodes per run. Success %."
+             + (f" Benchmark rows from `{source.pop()}`." if source else ""), "",
              "| run | seed | " + " | ".join(tasks) + " | avg | final L1 | largest logged KL |",
              "|---|---|" + "---|" * (len(tasks) + 3)]
     for row in rows:
@@ -61,21 +93,22 @@ def write_table(rows: list[dict], bench: Benchmark, method: str, name: str, flag
     for variant in dict.fromkeys(r["variant"] for r in rows):
         mine = [r for r in rows if r["variant"] == variant]
         spikes = sum(r["max_kl"] is not None and r["max_kl"] > SPIKE for r in mine)
+        logged = sum(r["max_kl"] is not None for r in mine)
         lines.append(f"- {variant}: {100 * np.mean([r['success'] for r in mine]):.1f} % over seeds "
-                     f"{[r['seed'] for r in mine]}; KL spikes (> {SPIKE:.0e}) in {spikes} of {len(mine)} runs.")
-    path = bench.out / f"ablation_{name}.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+                     f"{[r['seed'] for r in mine]}; KL spikes (> {SPIKE:.0e}) in {spikes} of {logged} logged runs.")
+    return lines + [""]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("benchmark", type=Path, help="a plato-benchmark output folder (data and runs)")
-    parser.add_argument("--method", default="plato")
+    parser.add_argument("--method", nargs="+", default=["plato"], help="one or more methods (one pool of jobs)")
     parser.add_argument("--seeds", type=int, nargs="+", help="default: the benchmark's")
     parser.add_argument("--name", required=True, help="the variant's name (its runs: runs/<method>+<name>)")
     parser.add_argument("--flags", action="append", required=True,
                         help="a --policy.* flag of the variant, as --flags=--policy.x=v; repeat for more")
+    parser.add_argument("--baseline-from", type=Path, metavar="RESULTS_JSON",
+                        help="read the benchmark's rows from this committed results.json instead of retraining them")
     parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", args.name):
@@ -83,17 +116,27 @@ def main() -> None:
     if bad := [f for f in args.flags if not f.startswith("--policy.")]:
         raise SystemExit(f"--flags {bad}: only --policy.* flags change what a method learns; pass each as --flags=--policy.x=v.")
     bench = load_benchmark(args.benchmark)
-    if args.method not in bench.preset.methods:
-        raise SystemExit(f"{args.method!r} is not in this benchmark's methods {list(bench.preset.methods)}: "
-                         "its runs are the baseline.")
+    if args.baseline_from is None and (absent := [m for m in args.method if m not in bench.preset.methods]):
+        raise SystemExit(f"{absent} not in this benchmark's methods {list(bench.preset.methods)}: its runs are the "
+                         "baseline (or give --baseline-from a results.json that has them).")
     seeds = args.seeds or list(bench.preset.seeds)
+    committed = {m: committed_rows(args.baseline_from, m, seeds) for m in args.method} if args.baseline_from else {}
     dataset = bench.play_data("play", bench.preset.hours_of_play, seed=0)  # recorded by the benchmark: kept
-    keys = [key for seed in seeds for key in (RunKey(args.method, seed), RunKey(args.method, seed, args.name, tuple(args.flags)))]
+    keys = [key for seed in seeds for method in args.method
+            for key in ([] if committed else [RunKey(method, seed)]) + [RunKey(method, seed, args.name, tuple(args.flags))]]
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        rows = list(pool.map(lambda key: train_and_evaluate(bench, key, dataset), keys))
+        trained = list(pool.map(lambda key: train_and_evaluate(bench, key, dataset), keys))
+    rows = [*(row for method_rows in committed.values() for row in method_rows), *trained]
+    by_method = {m: sorted((r for r in rows if r["method"] == m), key=lambda r: (r["seed"], r["variant"] != "benchmark"))
+                 for m in args.method}
     write_json(args.benchmark / f"ablation_{args.name}.json",
-               {"world": bench.world, "method": args.method, "name": args.name, "flags": args.flags, "rows": rows})
-    table = write_table(rows, bench, args.method, args.name, args.flags)
+               {"world": bench.world, "methods": args.method, "name": args.name, "flags": args.flags,
+                "baseline_from": str(args.baseline_from) if args.baseline_from else None, "rows": rows})
+    lines = [f"# Ablation `{args.name}` on {bench.world}, preset {bench.preset.name}", ""]
+    for method, method_rows in by_method.items():
+        lines += write_table(method_rows, bench, method, args.name, args.flags)
+    table = args.benchmark / f"ablation_{args.name}.md"
+    table.write_text("\n".join(lines))
     print(table.read_text() + f"\nwritten: {table}, {args.benchmark / f'ablation_{args.name}.json'}")
 
 

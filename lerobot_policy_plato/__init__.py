@@ -12,7 +12,8 @@ It also replaces LeRobot's ~100-line torchcodec traceback (logged each time a da
 when the system FFmpeg libraries are missing) by one line, in LeRobot's own commands too
 (``plato_lerobot/datasets/ffmpeg.py``; README.md, "FFmpeg"), and, when a LeRobot command fails on
 a damaged parquet file, names the file and the fix after LeRobot's traceback
-(``plato_lerobot/datasets/integrity.py``).
+(``plato_lerobot/datasets/integrity.py``). Started by ``plato-benchmark``, a LeRobot command stops when
+the benchmark dies (``plato_lerobot/lifetime.py``).
 """
 
 import importlib
@@ -20,6 +21,7 @@ import importlib
 import plato_lerobot  # noqa: F401  (registers the policy and env types)
 from plato_lerobot.datasets.ffmpeg import shorten_missing_ffmpeg
 from plato_lerobot.datasets.integrity import explain_unreadable_data_at_exit
+from plato_lerobot.lifetime import follow_parent_from_env
 from plato_lerobot.policies.gc_act.configuration_gc_act import GCACTConfig
 from plato_lerobot.policies.gc_diffusion.configuration_gc_diffusion import GCDiffusionConfig
 from plato_lerobot.policies.play_gcbc.configuration_play_gcbc import PlayGCBCConfig
@@ -28,6 +30,7 @@ from plato_lerobot.policies.plato.configuration_plato import PlatoConfig, PlatoP
 
 shorten_missing_ffmpeg()
 explain_unreadable_data_at_exit()
+follow_parent_from_env()
 
 _POLICIES = {
     "PlatoPolicy": "plato_lerobot.policies.plato.modeling_plato",

@@ -20,6 +20,8 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetad
 
 from plato_lerobot import features as F
 from plato_lerobot.datasets import record
+from plato_lerobot.datasets.lock import DatasetLocked, lock_path
+from plato_lerobot.datasets.recording_settings import RecordingSettingsError
 from plato_lerobot.datasets.writer import ImagelessEpisodeWriter, episode_writer
 
 
@@ -600,3 +602,45 @@ def test_ctrl_c_before_the_first_episode_leaves_no_empty_dataset(tmp_path):
     assert process.returncode == 130, output[-3000:]
     assert "Nothing was recorded: interrupted before the first episode finished" in output
     assert not root.exists(), "an episode-less dataset cannot be loaded and would block the next run"
+
+
+def test_a_second_writer_is_refused_while_a_recording_runs_and_loses_nothing(tmp_path):
+    """A second ``--resume`` 2 s into a live recording "repaired" its open files: 39 episodes deleted."""
+    root = tmp_path / "play"
+    process = start_recording(root, "--episodes", "12", "--close-every", "1")
+    wait_for(data_file(root, 0), process)
+    with pytest.raises(DatasetLocked, match=rf"PID {process.pid}\b.*Ctrl-C keeps") as refused:
+        record.main(["--world", "block2d", "--episodes", "12", "--root", str(root), "--repo-id", "local/play", "--resume"])
+    assert str(root) in str(refused.value)
+    output, _ = process.communicate(timeout=300)
+    assert process.returncode == 0, output[-3000:]
+    assert record.recorded_episode_ids(root) == list(range(12)) and load(root).meta.total_episodes == 12
+    assert not lock_path(root).exists(), "the lock file is removed when its writer ends"
+
+
+def test_a_stale_lock_file_from_a_killed_writer_does_not_block_resume(tmp_path):
+    root = tmp_path / "play"
+    record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "local/play"])
+    lock_path(root).write_text("999999\n")  # what a SIGKILL leaves: the file, but no holder of the flock
+    record.main(["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play", "--resume"])
+    assert record.recorded_episode_ids(root) == [0, 1]
+
+
+@pytest.mark.parametrize("other, flag", [(["--action-labels", "carrot"], "--action-labels: recorded 'phase', now 'carrot'"),
+                                         (["--source", "goal-demos"], "--source: recorded 'scripted', now 'goal-demos'")])
+def test_resume_with_other_recording_settings_is_refused(tmp_path, other, flag):
+    root = tmp_path / "play"
+    record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "local/play"])
+    assert json.loads((root / "meta" / "plato_recording.json").read_text())["action_labels"] == "phase"
+    with pytest.raises(RecordingSettingsError, match="other settings") as refused:
+        record.main(["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play", "--resume",
+                     *other])
+    assert flag in str(refused.value) and "new --root" in str(refused.value)
+    assert record.recorded_episode_ids(root) == [0], "nothing recorded"
+
+
+def test_workers_keep_the_recording_settings_through_the_merge(tmp_path):
+    root = tmp_path / "play"
+    record.main(["--world", "block2d", "--episodes", "2", "--workers", "2", "--root", str(root), "--repo-id", "local/play"])
+    assert json.loads((root / "meta" / "plato_recording.json").read_text()) == {
+        "world": "block2d", "source": "scripted", "action_labels": "phase", "yaw_range": None, "video": False, "fps": F.FPS}

@@ -15,6 +15,7 @@ import pytest
 from lerobot.datasets import LeRobotDataset, recompute_stats, split_dataset
 
 from plato_lerobot.datasets import segment as seg
+from plato_lerobot.datasets.lock import writer_lock
 from plato_lerobot.features import (
     ACTION,
     CONTACT,
@@ -507,6 +508,18 @@ def test_output_equal_to_the_input_is_refused_also_through_a_symlink(raw_play, t
     alias.symlink_to(raw_play, target_is_directory=True)
     assert "is the input dataset" in refused(capsys, "--input", alias, "--output", raw_play, "--overwrite")
     assert tree_digest(raw_play) == before
+
+
+def test_a_dataset_being_written_is_neither_read_nor_replaced(raw_play, tmp_path, capsys):
+    """One writer per root: a recording in progress is not segmented, an output in use is not replaced."""
+    output = tmp_path / "out"
+    with writer_lock(raw_play):
+        message = refused(capsys, "--input", raw_play, "--output", output)
+    assert f"{raw_play.resolve()} is being written by another process (PID " in message and not output.exists()
+    with writer_lock(output):
+        assert "is being written by another process" in refused(capsys, "--input", raw_play, "--output", output)
+    run_cli("--input", raw_play, "--output", output)  # both released
+    assert (output / "meta" / "info.json").exists()
 
 
 def test_output_inside_the_input_is_refused(raw_play, capsys):

@@ -35,6 +35,7 @@ import torch
 from tqdm import tqdm
 
 from plato_lerobot import features as F
+from plato_lerobot.lifetime import follow_parent_from_env
 from plato_lerobot.policies.common.batching import action_changepoints, clip_inputs
 
 
@@ -239,6 +240,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--episodes", type=int, default=10, help="episodes per task")
     parser.add_argument("--output", type=Path, help="write the report as JSON here")
     args = parser.parse_args(argv)
+    follow_parent_from_env()  # started by plato-benchmark: stop when it dies
     tasks = sorted(TASKS) if args.tasks == "all" else args.tasks.split(",")
     unknown = [task for task in tasks if task not in TASKS]
     if unknown:

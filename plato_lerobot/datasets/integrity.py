@@ -1,4 +1,4 @@
-"""Unreadable parquet files, named before anything loads a dataset.
+"""Unreadable parquet files and non-finite numbers, named before anything loads or trains on a dataset.
 
 LeRobot reads a dataset's ``data/`` and ``meta/episodes/`` parquet files through the ``datasets``
 library, which reports a damaged file (a recording killed before the file was closed, a copy cut
@@ -10,6 +10,11 @@ unreadable and how to fix it. A file damaged in its middle with its footer intac
 check; pyarrow then reports it when the rows are read. In LeRobot's own commands, which load the
 dataset before our code runs, :func:`explain_unreadable_data_at_exit` adds the same line after
 LeRobot's traceback.
+
+A NaN or inf in a state or action column (a broken sensor, an edited file) trains into a NaN
+checkpoint without a word: normalisation spreads it to the batch and the loss. :func:`non_finite_message`
+names the first such frame (column, episode, frame) and the fix; ``plato-segment`` and every play
+method's sampler refuse such data with it.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import traceback
 from pathlib import Path
 from types import TracebackType
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -30,6 +36,28 @@ CHECKED = ("data", "meta/episodes")  # the parquet folders LeRobot loads (chunk-
 
 class UnreadableDataError(ValueError):
     """A parquet file of a dataset cannot be read; the message names it and the fix."""
+
+
+class NonFiniteDataError(ValueError):
+    """A numeric column of a dataset holds NaN or inf; the message names the frame and the fix."""
+
+
+def non_finite_message(root: Path | str, columns: dict[str, np.ndarray], episode_index: np.ndarray,
+                       frame_index: np.ndarray) -> str | None:
+    """One line naming the first non-finite frame of ``columns`` (rows = frames) and the fix, or None."""
+    for key, values in columns.items():
+        values = np.asarray(values)
+        if not np.issubdtype(values.dtype, np.floating):
+            continue
+        bad = np.flatnonzero(~np.isfinite(values.reshape(len(values), -1)).all(axis=1))
+        if len(bad):
+            first = int(bad[0])
+            episode = int(episode_index[first])
+            return (f"dataset {root}: column {key!r} holds NaN or inf in {len(bad)} frame(s), the first in episode "
+                    f"{episode} at frame {int(frame_index[first])}; training on it would give a NaN model. Re-record "
+                    f"that play, or drop the episodes with lerobot-edit-dataset --repo_id <id> --root {root} "
+                    f'--operation.type delete_episodes --operation.episode_indices "[{episode}]" (then plato-segment again).')
+    return None
 
 
 def unreadable_files(root: Path | str) -> list[tuple[Path, str]]:

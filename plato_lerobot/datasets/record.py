@@ -44,7 +44,10 @@ from plato_lerobot import features as F
 from plato_lerobot.datasets import episode_ids
 from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
+from plato_lerobot.datasets.lock import writer_lock
+from plato_lerobot.datasets.recording_settings import check_resume, read_settings, recording_settings, write_settings
 from plato_lerobot.envs import WORLDS
+from plato_lerobot.lifetime import follow_parent_from_env, stop_with_parent
 
 VIDEO_KEY = "observation.image"
 VIDEO_SIZE = 96  # px of --video frames
@@ -293,10 +296,11 @@ class EpisodeSink:
     """
 
     def __init__(self, repo_id: str, root: Path, world: str, env, video: bool, resume: bool, close_every: float,
-                 seed: int):
+                 seed: int, settings: dict | None = None):
         from plato_lerobot.datasets.writer import episode_writer
 
         self.repo_id, self.root, self.close_every, self.seed = repo_id, root, close_every, seed
+        self.settings = settings
         self.dataset = open_dataset(repo_id, root, world, env, video, resume)
         self.writer = episode_writer(self.dataset)  # skips LeRobot's row-wise image embed when there are no cameras
         self.ids = recorded_episode_ids(root)
@@ -317,10 +321,12 @@ class EpisodeSink:
             self.closed_at = time.monotonic()  # reopening takes ~0.1 s: count the interval from here
 
     def close(self) -> None:
-        """Drop an unfinished episode, write the ids, close every file (their footers)."""
+        """Drop an unfinished episode, write the ids and settings, close every file (their footers)."""
         if self.dataset.has_pending_frames():
             self.dataset.clear_episode_buffer()  # an unfinished episode is dropped, the finished ones stay
         write_episode_ids(self.root, self.ids, self.seed)
+        if self.settings is not None:
+            write_settings(self.root, self.settings)
         self.writer.finalize()
 
     def reopen(self) -> None:
@@ -347,6 +353,7 @@ def record_shard(
     progress: bool = True,
     close_every: float = 60.0,
     world_kwargs: dict | None = None,
+    settings: dict | None = None,
 ) -> RecordingStats:
     """Record ``episode_ids`` (episode i plays with seed ``seed + i``) into the dataset at ``root``.
 
@@ -356,7 +363,7 @@ def record_shard(
     """
     env = make_world(world, video, keyboard=source == "keyboard", world_kwargs=world_kwargs)
     goal_worlds = GoalDemoWorlds(world, video, world_kwargs) if source == "goal-demos" else None
-    sink = EpisodeSink(repo_id, root, world, env, video, resume, close_every, seed)
+    sink = EpisodeSink(repo_id, root, world, env, video, resume, close_every, seed, settings)
     stats, start = RecordingStats(), time.perf_counter()
     bar = tqdm(total=frame_budget or len(episode_ids), unit="frame" if frame_budget else "episode",
                disable=not progress, desc=f"recording {world} ({source})")
@@ -392,28 +399,6 @@ def record_shard(
     return stats
 
 
-def stop_with_parent(parent_pid: int) -> None:
-    """Have this worker receive SIGTERM (a clean stop, as Ctrl-C) when the recording's parent dies.
-
-    A parent killed outright (SIGKILL, OOM) cannot forward anything, and its workers would record
-    on as orphans. Linux delivers the signal itself (``prctl(PR_SET_PDEATHSIG)``); elsewhere a
-    thread polls the parent's pid once a second.
-    """
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
-    else:
-        def poll() -> None:
-            while os.getppid() == parent_pid:
-                time.sleep(1.0)
-            os.kill(os.getpid(), signal.SIGTERM)
-
-        threading.Thread(target=poll, daemon=True).start()
-    if os.getppid() != parent_pid:  # it died before the line above
-        os.kill(os.getpid(), signal.SIGTERM)
-
-
 def _record_worker(kwargs: dict, queue, parent_pid: int) -> None:
     """Process entry point: record a shard, report its stats (or the error) to the parent."""
     stop_with_parent(parent_pid)
@@ -422,7 +407,8 @@ def _record_worker(kwargs: dict, queue, parent_pid: int) -> None:
     datasets.disable_progress_bars()
     quiet_missing_ffmpeg()  # a spawned process starts with fresh logging
     try:
-        queue.put(("ok", kwargs["root"], record_shard(progress=False, **kwargs)))
+        with writer_lock(kwargs["root"]):  # held until this shard's files are closed, even if the parent died
+            queue.put(("ok", kwargs["root"], record_shard(progress=False, **kwargs)))
     except BaseException as error:  # noqa: BLE001  (reported to the parent, which decides)
         queue.put(("error", kwargs["root"], repr(error)))
 
@@ -524,6 +510,8 @@ def merge_shards(root: Path, repo_id: str, shards: list[Path], errors: list[str]
         known = [episode_ids.recorded(source) for source in sources]
         seeds = set().union(*(k.seeds for k in known))
         write_episode_ids(merged, [i for k in known for i in k.ids], seeds.pop() if len(seeds) == 1 else None)
+        if settings := next((found for source in sources if (found := read_settings(source))), None):
+            write_settings(merged, settings)
         shutil.rmtree(root, ignore_errors=True)
         shutil.move(str(merged), str(root))
     for shard in shards:
@@ -677,10 +665,12 @@ def repair_for_resume(root: Path, repo_id: str) -> None:
     from plato_lerobot.datasets.repair import repair_tail
 
     shard_root = shard_folder(root)
-    shards = sorted(shard_root.glob("shard-*")) if shard_root.exists() else []
+    shards = sorted(p for p in shard_root.glob("shard-*") if p.is_dir()) if shard_root.exists() else []
     for path in [*shards, root]:
         if (path / "meta" / "info.json").exists():
-            repair = repair_tail(path)
+            # A worker of a parent that just died may still be closing its shard (main holds root's lock).
+            with writer_lock(path, "rerun with --resume") if path != root else contextlib.nullcontext():
+                repair = repair_tail(path)
             if repair.changed:
                 truncate_episode_ids(path, repair.kept_episodes)
                 print(repair.describe(path))
@@ -725,6 +715,7 @@ def truncate_episode_ids(root: Path, kept: int) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     args = parse_args(argv)
+    follow_parent_from_env()  # started by plato-benchmark: stop when it dies
     import datasets
 
     datasets.disable_progress_bars()  # one bar per saved episode would bury ours
@@ -740,17 +731,26 @@ def main(argv: list[str] | None = None) -> None:
 
         require_display()  # before the dataset is created, not after 2,000 idle frames
     frame_budget = None if args.hours is None else int(args.hours * 3600 * F.FPS)
+    with writer_lock(args.root, "rerun with --resume"):  # one writer per root: a second one refuses, naming the PID
+        record_locked(args, frame_budget)
+
+
+def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:
+    """plato-record's work while it holds the root's writer lock."""
     before = root_before(args.root)
+    settings = recording_settings(args.world, args.source, args.action_labels, args.yaw_range, args.video, F.FPS)
     if (args.root / "meta" / "info.json").exists() and not args.resume:
         raise FileExistsError(f"{args.root} already holds a dataset. Pass --resume to append to it, or choose another --root.")
     if args.resume:
         repair_for_resume(args.root, args.repo_id)
         check_resumable(args.root, args.seed)
+        if note := check_resume(args.root, settings):
+            print(f"note: {note}")
     episode_ids = episodes_to_record(args.root, args.resume, args.episodes if frame_budget is None else None)
     world_kwargs = {"yaw_range": args.yaw_range} if args.yaw_range else None
     common = dict(world=args.world, source=args.source, seed=args.seed, video=args.video,
                   max_episode_steps=args.max_episode_steps, action_labels=args.action_labels,
-                  close_every=args.close_every, world_kwargs=world_kwargs)
+                  close_every=args.close_every, world_kwargs=world_kwargs, settings=settings)
     start = time.perf_counter()
     if args.workers == 1:
         stats = record_shard(repo_id=args.repo_id, root=args.root, episode_ids=episode_ids,

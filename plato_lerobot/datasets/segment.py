@@ -54,9 +54,9 @@ from tqdm import tqdm
 from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
 from plato_lerobot.datasets.hub import push_dataset, require_hub_token
-from plato_lerobot.datasets.integrity import readable_problem
+from plato_lerobot.datasets.integrity import non_finite_message, readable_problem
+from plato_lerobot.datasets.lock import DatasetLocked, ensure_not_being_written, writer_lock
 from plato_lerobot.envs.registry import DEFAULT_MAX_INTERACTION_LENGTH, WORLDS, max_interaction_length
-
 from plato_lerobot.features import (
     CONTACT,
     CONTACT_SMOOTHED,
@@ -75,6 +75,7 @@ from plato_lerobot.features import (
     SEGMENTATION_COLUMNS,
     segmentation_features,
 )
+from plato_lerobot.lifetime import follow_parent_from_env
 
 logger = logging.getLogger(__name__)
 
@@ -477,6 +478,18 @@ def read_raw_play(dataset: LeRobotDataset, from_motion: bool) -> RawPlay:
     )
 
 
+def require_finite(dataset: LeRobotDataset, raw: RawPlay) -> None:
+    """Refuse NaN or inf in any numeric column, naming the first frame: the output would copy it, and
+    its statistics, into every policy's normalisation and loss."""
+    numeric = [key for key, feature in dataset.meta.features.items()
+               if feature["dtype"].startswith(("float", "int", "uint")) and key != "index"]
+    columns = {key: arrow_column(dataset, key) for key in numeric}
+    episode = np.repeat(raw.episode_index, np.diff(raw.offsets))
+    frame = np.arange(len(episode)) - np.repeat(raw.offsets[:-1], np.diff(raw.offsets))
+    if problem := non_finite_message(dataset.root, columns, episode, frame):
+        raise SegmentationError(problem)
+
+
 def output_features(result: Segmentation, raw: RawPlay) -> dict[str, tuple[np.ndarray, dict]]:
     """The new columns in ``dataset_tools.modify_features``'s ``{key: (values, info)}`` form."""
     info = segmentation_features()
@@ -842,6 +855,7 @@ def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, outpu
     if dataset.meta.stats is None:  # a Hub download; local folders were checked by resolve_paths
         raise SegmentationError(missing_stats_message(dataset.root, input_repo_id, "the input"))
     raw = read_raw_play(dataset, args.from_motion)
+    require_finite(dataset, raw)
     plot_episode = None
     if args.plot_timeline is not None:
         matches = np.flatnonzero(raw.episode_index == args.plot_timeline)
@@ -914,14 +928,18 @@ def card_body(args: argparse.Namespace, input_repo_id: str, dataset: LeRobotData
 def main(argv: list[str] | None = None) -> None:
     parser = build_parser()
     args = parser.parse_args(argv)
+    follow_parent_from_env()  # started by plato-benchmark: stop when it dies
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
     quiet_missing_ffmpeg()  # LeRobot's ~100-line torchcodec warning per dataset opened, when FFmpeg is missing
     input_repo_id, output_repo_id, output = resolve_paths(args, parser)
     if args.push_to_hub:
         require_hub_token()  # before the work, not after it
+    input_root = args.input if args.input is not None else HF_LEROBOT_HOME / input_repo_id
     try:
-        run(args, input_repo_id, output_repo_id, output)
-    except SegmentationError as error:
+        ensure_not_being_written(input_root, "segment it")  # a recording in progress is not a dataset yet
+        with writer_lock(output, "rerun plato-segment"):  # one writer per root, as plato-record
+            run(args, input_repo_id, output_repo_id, output)
+    except (SegmentationError, DatasetLocked) as error:
         parser.exit(2, f"plato-segment: error: {error}\n")
 
 

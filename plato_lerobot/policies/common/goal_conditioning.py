@@ -52,9 +52,12 @@ from lerobot.processor import (
 )
 from torch import Tensor
 
-from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.datasets.integrity import NonFiniteDataError, non_finite_message
+from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.noise import gaussian
 from plato_lerobot.policies.common.processing import normalising_stats
+
+GC_DIVERGED_FIX = "If the data are finite (the goal sampler checks them), the run diverged: lower --policy.optimizer_lr."
 
 
 @ProcessorStepRegistry.register(name="plato_append_goal_to_environment_state")
@@ -104,13 +107,18 @@ class HindsightGoals:
     def __init__(self, root: Path | str, config, stats: dict):
         from plato_lerobot.policies.common.sampler import read_frame_table
 
-        table = read_frame_table(root, ["index", "episode_index", OBS_ENV_STATE])
+        table = read_frame_table(root, ["index", "episode_index", OBS_STATE, OBS_ENV_STATE, ACTION])
         episode = table.column("episode_index").to_numpy()
         starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
         ends = np.r_[starts[1:], len(episode)] - 1
-        self.last = np.repeat(ends, np.diff(np.r_[starts, len(episode)])).astype(np.int64)
-        column = table.column(OBS_ENV_STATE).combine_chunks()
-        objects = column.flatten().to_numpy().reshape(len(column), -1).astype(np.float32)
+        lengths = np.diff(np.r_[starts, len(episode)])
+        self.last = np.repeat(ends, lengths).astype(np.int64)
+        columns = {key: table.column(key).combine_chunks() for key in (OBS_STATE, OBS_ENV_STATE, ACTION)}
+        columns = {key: c.flatten().to_numpy().reshape(len(c), -1) for key, c in columns.items()}
+        frame_in_episode = np.arange(len(episode)) - np.repeat(starts, lengths)
+        if problem := non_finite_message(root, columns, episode, frame_in_episode):
+            raise NonFiniteDataError(problem)  # LeRobot's loader would hand these frames to the model as they are
+        objects = columns[OBS_ENV_STATE].astype(np.float32)
         step = NormalizerProcessorStep(features={OBS_GOAL: config.input_features[OBS_GOAL]},
                                        norm_map=config.normalization_mapping, stats=stats)
         out = step(create_transition(observation={OBS_GOAL: torch.from_numpy(objects)}))

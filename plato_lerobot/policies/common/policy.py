@@ -26,10 +26,14 @@ from torch import Tensor
 from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.batching import NormalisedFrames, Windows, clip_inputs
 from plato_lerobot.policies.common.config import PlayConfig
+from plato_lerobot.policies.common.finite import require_finite_loss
 from plato_lerobot.policies.common.networks import PosteriorEncoder, PriorEncoder, RecurrentPolicy, kl_per_sample
 from plato_lerobot.policies.common.noise import gaussian
 from plato_lerobot.policies.common.processing import normalising_stats
 from plato_lerobot.policies.common.sampler import PlayFrames, require_segmented
+
+DIVERGED_FIX = ("If the data are finite (the sampler checks them), the run diverged: lower --policy.optimizer_lr, or "
+                "clamp outlier inputs with --policy.input_clip=10 (docs/training.md, 'KL spikes in 3D').")
 
 
 @dataclass
@@ -141,6 +145,7 @@ class PlayPolicy(PreTrainedPolicy):
             sample.noise = torch.from_numpy(noise).to(sample.main.goal.device)
         sample_s = time.perf_counter() - started
         per_sample, info = self.loss(sample)
+        require_finite_loss(per_sample, info, self.name, DIVERGED_FIX)
         info["sample_s"] = sample_s
         if reduction == "none":
             return per_sample, info

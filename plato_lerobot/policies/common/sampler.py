@@ -22,7 +22,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from plato_lerobot.datasets.integrity import require_readable
+from plato_lerobot.datasets.integrity import NonFiniteDataError, non_finite_message, require_readable
 from plato_lerobot.features import (
     ACTION,
     GOAL_END,
@@ -82,20 +82,26 @@ class PlayFrames:
         A run asked for some episodes only (``--dataset.episodes``, ``--dataset.eval_split``) is refused
         by :func:`refuse_episode_selection`: the selection does not reach here.
         A parquet file that cannot be read is named, with the fix, before any is read
-        (:func:`plato_lerobot.datasets.integrity.require_readable`).
+        (:func:`plato_lerobot.datasets.integrity.require_readable`), and so is a NaN or inf in a
+        state or action column (``NonFiniteDataError``).
         """
         require_segmented(features, root, repo_id)
         refuse_episode_selection(root, repo_id)
         table = read_frame_table(root, list(FRAME_COLUMNS + RANGE_COLUMNS), repo_id)
         episode = table.column("episode_index").to_numpy()
         starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
-        return cls(
+        frames = cls(
             offsets=np.r_[starts, len(episode)].astype(np.int64),
             state=_matrix(table, OBS_STATE),
             env_state=_matrix(table, OBS_ENV_STATE),
             action=_matrix(table, ACTION),
             ranges={key: table.column(key).to_numpy().astype(np.int64).reshape(-1) for key in RANGE_COLUMNS},
         )
+        frame_in_episode = np.arange(len(episode)) - np.repeat(starts, frames.episode_lengths)
+        columns = {OBS_STATE: frames.state, OBS_ENV_STATE: frames.env_state, ACTION: frames.action}
+        if problem := non_finite_message(repo_id or root, columns, episode, frame_in_episode):
+            raise NonFiniteDataError(problem)  # before a step: a NaN frame makes the whole model NaN
+        return frames
 
 
 def require_segmented(features: dict, root: Path | str, repo_id: str = "") -> None:

@@ -4,7 +4,8 @@
 from lerobot.policies.act.modeling_act import ACTPolicy
 from torch import Tensor
 
-from plato_lerobot.policies.common.goal_conditioning import GoalConditionedTraining
+from plato_lerobot.policies.common.finite import require_finite_loss
+from plato_lerobot.policies.common.goal_conditioning import GC_DIVERGED_FIX, GoalConditionedTraining
 from plato_lerobot.policies.gc_act.configuration_gc_act import GCACTConfig
 
 
@@ -19,4 +20,6 @@ class GCACTPolicy(GoalConditionedTraining, ACTPolicy):
         self.setup_goal_training(dataset_meta, dataset_stats)
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
-        return super().forward(self.goal_conditioned_batch(batch))
+        loss, info = super().forward(self.goal_conditioned_batch(batch))
+        require_finite_loss(loss, info or {}, self.name, GC_DIVERGED_FIX)
+        return loss, info

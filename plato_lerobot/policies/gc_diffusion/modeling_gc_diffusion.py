@@ -4,7 +4,8 @@
 from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
 from torch import Tensor
 
-from plato_lerobot.policies.common.goal_conditioning import GoalConditionedTraining
+from plato_lerobot.policies.common.finite import require_finite_loss
+from plato_lerobot.policies.common.goal_conditioning import GC_DIVERGED_FIX, GoalConditionedTraining
 from plato_lerobot.policies.gc_diffusion.configuration_gc_diffusion import GCDiffusionConfig
 
 
@@ -20,4 +21,6 @@ class GCDiffusionPolicy(GoalConditionedTraining, DiffusionPolicy):
         self.setup_goal_training(dataset_meta, dataset_stats)
 
     def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, None]:
-        return super().forward(self.goal_conditioned_batch(batch))
+        loss, info = super().forward(self.goal_conditioned_batch(batch))
+        require_finite_loss(loss, info or {}, self.name, GC_DIVERGED_FIX)
+        return loss, info

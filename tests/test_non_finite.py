@@ -1,0 +1,91 @@
+"""NaN or inf never trains: plato-segment and every method's training data reader name the frame,
+and a loss that turns non-finite stops training before a NaN checkpoint is written.
+
+Before these checks a NaN written into ``observation.environment_state`` went through plato-segment
+without a word, Play-GCBC trained on it to ``loss:nan`` and saved 190,467 NaN parameters with exit 0.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+import torch
+from lerobot.configs import PreTrainedConfig
+from lerobot.datasets import LeRobotDatasetMetadata
+from lerobot.policies.factory import make_policy
+
+import lerobot_policy_plato  # noqa: F401  (registers the policy types)
+from plato_lerobot import features as F
+from plato_lerobot.datasets import record
+from plato_lerobot.datasets import segment as seg
+from plato_lerobot.datasets.integrity import NonFiniteDataError
+from plato_lerobot.policies.common.finite import NonFiniteLossError
+
+DATA_FILE = "data/chunk-000/file-000.parquet"
+BAD_EPISODE, BAD_FRAME = 1, 7
+
+
+@pytest.fixture(scope="module")
+def play(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("non_finite")
+    record.main(["--world", "block2d", "--episodes", "2", "--max-episode-steps", "60", "--repo-id", "local/raw",
+                 "--seed", "0", "--root", str(root / "raw")])
+    seg.main(["--input", str(root / "raw"), "--input-repo-id", "local/raw", "--output", str(root / "segmented")])
+    return {"raw": root / "raw", "segmented": root / "segmented"}
+
+
+def poisoned_copy(source: Path, target: Path, key: str, value: float = float("nan")) -> Path:
+    """``source`` copied to ``target`` with one entry of ``key`` at (BAD_EPISODE, BAD_FRAME) set to ``value``."""
+    shutil.copytree(source, target)
+    path = target / DATA_FILE
+    table = pq.read_table(path)
+    rows = np.flatnonzero((table.column("episode_index").to_numpy() == BAD_EPISODE)
+                          & (table.column("frame_index").to_numpy() == BAD_FRAME))
+    column = table.column(key).combine_chunks()
+    values = column.flatten().to_numpy().reshape(len(column), -1).copy()
+    values[rows[0], 0] = value
+    replaced = pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1), type=column.type.value_type),
+                                                 column.type.list_size)
+    pq.write_table(table.set_column(table.schema.get_field_index(key), key, replaced), path)
+    return target
+
+
+def test_plato_segment_names_the_column_episode_and_frame(play, tmp_path, capsys):
+    raw = poisoned_copy(play["raw"], tmp_path / "raw", F.OBS_ENV_STATE)
+    with pytest.raises(SystemExit) as exit_:
+        seg.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
+    assert exit_.value.code == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert line.startswith("plato-segment: error:") and f"'{F.OBS_ENV_STATE}'" in line
+    assert f"episode {BAD_EPISODE} at frame {BAD_FRAME}" in line and "delete_episodes" in line
+    assert not (tmp_path / "out").exists(), "nothing written"
+
+
+@pytest.mark.parametrize("method", ["plato", "play_gcbc", "gc_act"])
+@pytest.mark.parametrize("key, value", [(F.OBS_STATE, float("nan")), (F.ACTION, float("inf"))])
+def test_every_method_refuses_non_finite_training_data(play, tmp_path, method, key, value):
+    """What lerobot-train's make_policy does with the dataset: the training-data reader checks the frames."""
+    segmented = poisoned_copy(play["segmented"], tmp_path / "segmented", key, value)
+    meta = LeRobotDatasetMetadata("local/segmented", root=segmented)
+    config = PreTrainedConfig.get_choice_class(method)(device="cpu", push_to_hub=False)
+    with pytest.raises(NonFiniteDataError, match=rf"'{key}' holds NaN or inf in 1 frame\(s\), the first in episode "
+                                                 rf"{BAD_EPISODE} at frame {BAD_FRAME}"):
+        make_policy(config, ds_meta=meta)
+
+
+def test_a_non_finite_loss_stops_training_before_the_step(play):
+    meta = LeRobotDatasetMetadata("local/segmented", root=play["segmented"])
+    config = PreTrainedConfig.get_choice_class("play_gcbc")(device="cpu", push_to_hub=False)
+    policy = make_policy(config, ds_meta=meta)
+    batch = {"index": torch.arange(4)}
+    loss, _ = policy.forward(batch)
+    assert torch.isfinite(loss)
+    with torch.no_grad():
+        next(policy.parameters()).fill_(float("nan"))  # a diverged run
+    with pytest.raises(NonFiniteLossError, match="no NaN checkpoint is written.*optimizer_lr"):
+        policy.forward(batch)

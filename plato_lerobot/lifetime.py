@@ -41,8 +41,23 @@ def stop_with_parent(parent_pid: int) -> None:
 def follow_parent_from_env() -> None:
     """:func:`stop_with_parent` for the pid in ``PLATO_STOP_WITH_PARENT``, if this process's parent is that pid.
 
-    The variable is inherited by grandchildren too; only a direct child of the pid follows it.
+    The variable is inherited by grandchildren too; only a direct child of the pid follows it. A
+    process whose parent died while it was still starting (before this runs) stops at once.
     """
     value = os.environ.get(PARENT_ENV, "")
-    if value.isdigit() and os.getppid() == int(value):
+    if not value.isdigit():
+        return
+    if os.getppid() == int(value):
         stop_with_parent(int(value))
+    elif not pid_alive(int(value)):
+        os.kill(os.getpid(), signal.SIGTERM)  # orphaned before it could ask
+
+
+def pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

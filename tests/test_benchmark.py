@@ -6,11 +6,15 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
+import psutil
 import pytest
 
 from plato_lerobot.benchmark.latents import tsne
@@ -272,3 +276,78 @@ def test_playroom3d_smoke_benchmark(tmp_path):
     assert results["tasks"] == list(TASKS)
     for row in results["methods"]:
         assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])
+
+
+@pytest.mark.parametrize("flag", [["--steps", "0"], ["--steps", "-5"], ["--episodes-per-task", "0"],
+                                  ["--hours-of-play", "nan"], ["--jobs", "0"]])
+def test_budgets_of_nothing_are_refused_when_parsed(flag, tmp_path):
+    """``--steps 0`` trained the config's 100,000 steps; ``--steps -5`` left a 0-step stage marked done."""
+    done = subprocess.run([*benchmark_command(), "--output", str(tmp_path / "b"), *flag], capture_output=True, text=True)
+    assert done.returncode == 2 and f"argument {flag[0]}: must be above 0" in done.stderr
+    assert not (tmp_path / "b").exists()
+
+
+def test_a_rerun_with_other_settings_refuses_and_redo_replaces_the_stage(smoke, tmp_path):
+    """A rerun kept 400-step stages under a 20-step label ('done before, kept') and relabelled results.json."""
+    out = tmp_path / "copy"
+    shutil.copytree(smoke[0], out)
+    command = [*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--no-tsne"]
+    before = (out / "runs" / "plato" / "seed0" / "train.done.json").read_text()
+    for flag, difference in ((["--steps", "12"], "was made with steps 10 (this run: 12)"),
+                             (["--episodes-per-task", "1"], "was made with episodes_per_task 2 (this run: 1)")):
+        done = subprocess.run([*command, *flag], capture_output=True, text=True, cwd=REPO)
+        assert done.returncode == 2, done.stderr[-3000:]
+        assert difference in done.stderr and "another --output" in done.stderr and "--redo" in done.stderr
+    assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before, "nothing replaced"
+    stdout = run([*command, "--methods", "play_gcbc", "--steps", "12", "--redo", "train"])
+    assert "redone (--redo train)" in stdout
+    trained = json.loads((out / "runs" / "play_gcbc" / "seed0" / "train.done.json").read_text())
+    evaluated = json.loads((out / "runs" / "play_gcbc" / "seed0" / "eval.done.json").read_text())
+    assert trained["steps"] == 12 and evaluated["settings"]["train"]["steps"] == 12
+    assert json.loads((out / "results.json").read_text())["preset"]["steps"] == 12
+
+
+def children_of(pid: int) -> list[psutil.Process]:
+    try:
+        return psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def command_line(process: psutil.Process) -> str:
+    try:
+        return " ".join(process.cmdline())
+    except psutil.Error:  # ended (or a zombie) since it was listed
+        return ""
+
+
+def start_benchmark_until_training(out: Path) -> tuple[subprocess.Popen, psutil.Process]:
+    """A smoke benchmark in its own process, returned once its first lerobot-train is running."""
+    process = subprocess.Popen([*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out),
+                                "--no-tsne", "--steps", "100000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, cwd=REPO, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    deadline = time.time() + 300
+    while time.time() < deadline and process.poll() is None:
+        trainers = [c for c in children_of(process.pid) if "lerobot-train" in command_line(c)]
+        if trainers:
+            return process, trainers[0]
+        time.sleep(0.5)
+    raise AssertionError(f"no lerobot-train started: {process.communicate(timeout=60)}")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc through psutil")
+def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tmp_path):
+    out = tmp_path / "bench"
+    process, trainer = start_benchmark_until_training(out)
+    process.send_signal(signal.SIGINT)  # to the benchmark alone, as `kill -INT`; a terminal signals the whole group
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr[-3000:]
+    assert stderr.strip().splitlines()[-1].startswith("plato-benchmark interrupted") and "Traceback" not in stderr
+    psutil.wait_procs([trainer], timeout=30)
+    assert not trainer.is_running(), "lerobot-train outlived the benchmark"
+
+    process, trainer = start_benchmark_until_training(out)  # the rerun keeps the recorded play
+    process.kill()
+    process.communicate(timeout=60)
+    gone, alive = psutil.wait_procs([trainer], timeout=30)
+    assert not alive, "lerobot-train outlived a SIGKILL of the benchmark (an orphan)"

@@ -8,7 +8,9 @@
 Budgets override the preset: --steps, --batch-size, --hours-of-play, --episodes-per-task, --seeds 0 1 2,
 --methods plato play_lmp play_gcbc plato_pre plato_r gc_act gc_diffusion, and --method-steps gc_act=900 for
 one method's steps (an equal wall-clock budget, docs/benchmark.md). Rerunning the same command skips every
-finished stage (data, each training, each evaluation) and resumes an interrupted training.
+finished stage (data, each training, each evaluation) and resumes an interrupted training. A rerun with
+other settings refuses, naming each difference: use another --output, or --redo train|eval|diagnose.
+Ctrl-C stops every running command; rerun the same command to resume.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import concurrent.futures
 import importlib
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -25,7 +28,18 @@ from pathlib import Path
 
 from plato_lerobot.benchmark import latents, results
 from plato_lerobot.benchmark.presets import METHODS, PAPER, PRESETS, WORLDS, Preset, preset_for
-from plato_lerobot.benchmark.runner import Benchmark, RunKey, StageFailed, as_dict, read_json, write_json
+from plato_lerobot.benchmark.runner import (
+    STAGE_KINDS,
+    Benchmark,
+    Interrupted,
+    RunKey,
+    StageFailed,
+    StageSettingsError,
+    as_dict,
+    read_json,
+    stop_children,
+    write_json,
+)
 
 HELDOUT_SEED = 10_000
 
@@ -38,21 +52,40 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--output", type=Path, required=True, help="benchmark folder (reused: finished stages kept)")
     parser.add_argument("--methods", nargs="+", choices=METHODS, help="default: the preset's")
     parser.add_argument("--seeds", nargs="+", type=int, help="training seeds (default: the preset's)")
-    parser.add_argument("--steps", type=int, help="training steps per run")
+    parser.add_argument("--steps", type=positive(int), help="training steps per run")
     parser.add_argument("--method-steps", nargs="+", type=method_steps, metavar="METHOD=STEPS",
                         help="training steps for single methods, overriding --steps (e.g. gc_act=900 "
                              "gc_diffusion=1200 for an equal wall-clock budget)")
-    parser.add_argument("--batch-size", type=int, help="training batch size")
-    parser.add_argument("--hours-of-play", type=float, help="hours of scripted play to record (10 Hz)")
-    parser.add_argument("--episodes-per-task", type=int, help="evaluation episodes per task and run")
-    parser.add_argument("--eval-batch-size", type=int, help="vectorised envs per lerobot-eval batch")
+    parser.add_argument("--batch-size", type=positive(int), help="training batch size")
+    parser.add_argument("--hours-of-play", type=positive(float), help="hours of scripted play to record (10 Hz)")
+    parser.add_argument("--episodes-per-task", type=positive(int), help="evaluation episodes per task and run")
+    parser.add_argument("--eval-batch-size", type=positive(int), help="vectorised envs per lerobot-eval batch")
     parser.add_argument("--device", help="cpu / cuda / mps (default: the preset's)")
-    parser.add_argument("--jobs", type=int, default=1, help="runs (train + eval) in parallel")
+    parser.add_argument("--jobs", type=positive(int), default=1, help="runs (train + eval) in parallel")
+    parser.add_argument("--redo", nargs="+", choices=STAGE_KINDS, default=(),
+                        help="replace the finished stages of these kinds that were made with other settings "
+                             "(train also redoes their evaluation and diagnosis); without it such a rerun refuses")
     parser.add_argument("--no-tsne", action="store_true", help="skip the latent t-SNE figure")
     parser.add_argument("--background", action="store_true",
                         help="detach: run in the background, output to <output>/benchmark.log")
     parser.add_argument("--quiet", action="store_true")
     return parser
+
+
+def positive(kind: type):
+    """An argparse type: a finite number above 0 (``--steps 0`` trained the config's 100,000 steps)."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not 0 < value < float("inf"):
+            raise argparse.ArgumentTypeError(f"must be above 0 (and finite), got {text}")
+        return value
+
+    parse.__name__ = kind.__name__
+    return parse
 
 
 def method_steps(text: str) -> tuple[str, int]:
@@ -93,18 +126,19 @@ def detach(argv: list[str], output: Path) -> None:
 
 
 def run_benchmark(world: str, preset: Preset, output: Path, jobs: int = 1, tsne: bool = True,
-                  quiet: bool = False) -> dict:
+                  quiet: bool = False, redo: tuple[str, ...] = ()) -> dict:
     """The whole matrix; returns {"results": ..., "paths": {...}, "seconds": ...}."""
     started = time.perf_counter()
-    bench = Benchmark(output, world, preset, quiet=quiet)
+    bench = Benchmark(output, world, preset, quiet=quiet, redo=redo)
     say = bench.say
     previous = read_json(bench.out / "benchmark.json")
     if previous and previous.get("preset", {}).get("hours_of_play") != preset.hours_of_play:
         raise SystemExit(f"{output} holds a benchmark with {previous['preset']['hours_of_play']} h of play; "
                          f"use another --output for {preset.hours_of_play} h.")
-    write_json(bench.out / "benchmark.json", {"world": world, "preset": as_dict(preset)})
     # Seed-major order: an interrupted benchmark has every method at the first seeds, a comparable table.
     keys = [RunKey(m, s) for s in preset.seeds for m in preset.methods]
+    bench.check_stages(keys)  # before anything runs: no stage made with other settings is kept under this label
+    write_json(bench.out / "benchmark.json", {"world": world, "preset": as_dict(preset)})
     say(f"plato-benchmark: {world}, preset {preset.name} ({preset.description})\n"
         f"  methods {list(preset.methods)}, seeds {list(preset.seeds)}, {preset.hours_of_play} h of play, "
         f"{preset.episodes_per_task} episodes per task, output {bench.out}")
@@ -170,9 +204,18 @@ def main(argv: list[str] | None = None) -> None:
     preset = resolve_preset(args)
     if idle := [m for m, _ in preset.method_steps if m not in preset.methods]:
         build_parser().error(f"--method-steps names {idle}, which this run does not train (--methods {list(preset.methods)})")
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda signum, _frame: stop_children(signum))
     try:
         outcome = run_benchmark(args.world, preset, args.output, jobs=args.jobs, tsne=not args.no_tsne,
-                                quiet=args.quiet)
+                                quiet=args.quiet, redo=tuple(args.redo))
+    except Interrupted:
+        print("\nplato-benchmark interrupted: the running commands were stopped, every finished stage is kept; "
+              "rerun the same command to resume.", file=sys.stderr)
+        raise SystemExit(130) from None
+    except StageSettingsError as error:
+        print(f"plato-benchmark: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
     except StageFailed as error:
         print(f"\nplato-benchmark stopped: {error}\nFix it and rerun the same command: finished stages are kept.",
               file=sys.stderr)

@@ -12,7 +12,12 @@ Layout under ``--output``::
     logs/*.log                                every command's full output
 
 A rerun skips every stage whose ``.done.json`` exists; an interrupted training resumes from its
-last checkpoint with ``lerobot-train --config_path=.../train_config.json --resume=true``.
+last checkpoint with ``lerobot-train --config_path=.../train_config.json --resume=true``. Each
+stage's ``.done.json`` (and an unfinished training's ``train.settings.json``) holds the settings
+that made it (:meth:`Benchmark.stage_settings`); a rerun with other settings refuses, naming each
+difference, unless ``--redo`` names the stage kind, so a folder never mixes budgets under one label.
+Every command runs with ``PLATO_STOP_WITH_PARENT`` (it stops when the benchmark dies), and Ctrl-C or
+SIGTERM stops the running ones (:func:`stop_children`): finished stages stay, a rerun resumes.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -44,6 +50,34 @@ class StageFailed(RuntimeError):
     pass
 
 
+class Interrupted(StageFailed):
+    """Ctrl-C or SIGTERM stopped the benchmark; finished stages are kept."""
+
+
+class StageSettingsError(RuntimeError):
+    """A finished stage was made with other settings than this run asks for."""
+
+
+STAGE_KINDS = ("train", "eval", "diagnose")
+_LIVE: set[subprocess.Popen] = set()  # the commands running now, for stop_children
+_LIVE_LOCK = threading.Lock()
+_STOP = threading.Event()
+
+
+def stop_children(signum: int = signal.SIGTERM) -> None:
+    """Stop every running command (SIGTERM) and start no new one: Ctrl-C / SIGTERM of the benchmark."""
+    _STOP.set()
+    with _LIVE_LOCK:
+        for process in _LIVE:
+            if process.poll() is None:
+                process.send_signal(signal.SIGTERM)
+
+
+def setting_differences(made: dict, wanted: dict) -> list[str]:
+    return [f"{key} {made.get(key)!r} (this run: {wanted[key]!r})" for key in wanted
+            if key in made and made[key] != wanted[key]]
+
+
 def command_path(name: str) -> str:
     local = BIN / name
     if local.exists():
@@ -55,7 +89,10 @@ def command_path(name: str) -> str:
 
 
 def child_env() -> dict:
+    from plato_lerobot.lifetime import PARENT_ENV
+
     env = dict(os.environ)
+    env[PARENT_ENV] = str(os.getpid())  # the command stops when the benchmark dies (plato_lerobot/lifetime.py)
     env.setdefault("OMP_NUM_THREADS", "1")
     env.setdefault("HF_HUB_OFFLINE", "1")
     env.setdefault("TOKENIZERS_PARALLELISM", "false")
@@ -118,10 +155,12 @@ class RunKey:
 class Benchmark:
     """One world x preset in one output folder."""
 
-    def __init__(self, output: Path, world: str, preset: Preset, quiet: bool = False):
+    def __init__(self, output: Path, world: str, preset: Preset, quiet: bool = False, redo: tuple[str, ...] = ()):
         if world not in WORLDS:
             raise ValueError(f"unknown world {world!r}; the benchmark knows {sorted(WORLDS)}")
         self.out, self.world, self.preset, self.quiet = Path(output), world, preset, quiet
+        # A retrained run's evaluation and diagnosis are redone with it (their settings name the training's).
+        self.redo = set(STAGE_KINDS) if "train" in redo else set(redo)
         self.env_type = WORLDS[world]["env_type"]
         (self.out / "logs").mkdir(parents=True, exist_ok=True)
         self._print_lock = threading.Lock()
@@ -143,6 +182,53 @@ class Benchmark:
     def checkpoint(self, key: RunKey) -> Path:
         return self.run_dir(key) / "train" / "checkpoints" / "last" / "pretrained_model"
 
+    def kept(self, done: Path, kind: str, name: str, settings: dict) -> dict | None:
+        """A finished stage's result when it was made with ``settings``; None when it is to be (re)run.
+
+        A stage made with other settings is refused, naming every difference, unless ``--redo``
+        names its kind. A stage from before settings were kept is compared on the fields it has.
+        """
+        result = read_json(done)
+        if result is None:
+            return None
+        made = result.get("settings")
+        if made is None:  # made before settings were kept: a training's result names its budget and flags
+            made = {k: result[k] for k in ("steps", "batch_size", "policy_flags") if kind == "train" and k in result}
+        if not (differences := setting_differences(made, settings)):
+            return result
+        if kind in self.redo:
+            self.say(f"  {kind} {name}: made with {'; '.join(differences)}: redone (--redo {kind})")
+            done.unlink()
+            return None
+        raise StageSettingsError(
+            f"{kind} {name} in {self.out} was made with {'; '.join(differences)}. Use another --output to keep "
+            f"both, or rerun with --redo {kind} to replace it"
+            + (" (its evaluation and diagnosis are redone with it)." if kind == "train" else ".")
+        )
+
+    def check_stages(self, keys: list[RunKey]) -> None:
+        """Before anything runs: every finished stage of ``keys`` matches this run's settings (or is to be redone)."""
+        for key in keys:
+            run = self.run_dir(key)
+            for kind, done in (("train", "train.done.json"), ("eval", "eval.done.json"), ("diagnose", "diagnose.json")):
+                self.kept(run / done, kind, key.name, self.stage_settings(kind, key))
+
+    def stage_settings(self, kind: str, key: RunKey, env_flags: tuple[str, ...] = ()) -> dict:
+        """What makes a stage's result: everything that changes it, nothing that only changes its speed."""
+        steps, batch = self.budget(key.method)
+        train = {"method": key.method, "seed": key.seed, "steps": steps, "batch_size": batch,
+                 "policy_flags": [*self.policy_flags(key.method), *key.extra_flags], "device": self.preset.device,
+                 "hours_of_play": self.preset.hours_of_play}
+        if kind == "train":
+            return train
+        if kind == "eval":
+            return {"episodes_per_task": self.preset.episodes_per_task, "eval_batch_size": self.eval_batch(),
+                    "env_flags": list(env_flags), "device": self.preset.device, "train": train}
+        return {"episodes": self.preset.diagnose_episodes, "train": train}
+
+    def eval_batch(self) -> int:
+        return max(1, min(self.preset.eval_batch_size, self.preset.episodes_per_task))
+
     def execute(self, label: str, args: list[str], log_name: str, progress: bool = False) -> tuple[str, float]:
         """Run a command, its output to logs/<log_name>.log; a progress line while it runs."""
         log = self.out / "logs" / f"{log_name}.log"
@@ -151,7 +237,11 @@ class Benchmark:
         with open(log, "w") as handle:
             handle.write("$ " + " ".join(args) + "\n")
             handle.flush()
-            process = subprocess.Popen(args, stdout=handle, stderr=subprocess.STDOUT, env=child_env())
+            with _LIVE_LOCK:
+                if _STOP.is_set():
+                    raise Interrupted(f"{label}: not started, the benchmark was interrupted")
+                process = subprocess.Popen(args, stdout=handle, stderr=subprocess.STDOUT, env=child_env())
+                _LIVE.add(process)
             last_report = started
             while process.poll() is None:
                 time.sleep(1.0)
@@ -162,8 +252,12 @@ class Benchmark:
                     found = PROGRESS.findall(tail)
                     where = f" step {found[-1][0]}/{found[-1][1]}" if found else ""
                     self.say(f"      ... {label}:{where} ({now - started:.0f} s)")
+        with _LIVE_LOCK:
+            _LIVE.discard(process)
         seconds = time.perf_counter() - started
         text = log.read_text(errors="replace")
+        if _STOP.is_set():
+            raise Interrupted(f"{label}: stopped (exit {process.returncode}), the benchmark was interrupted")
         if process.returncode:
             raise StageFailed(f"{label} failed (exit {process.returncode}); last lines of {log}:\n{text[-3000:]}")
         return text, seconds
@@ -175,6 +269,13 @@ class Benchmark:
         raw, segmented = self.data(name), self.data(f"{name}_segmented")
         raw_repo, seg_repo = f"local/{self.world}_{name}", f"local/{self.world}_{name}_segmented"
         raw_done, seg_done = raw.with_name(f"{name}.done.json"), segmented.with_name(f"{name}_segmented.done.json")
+        wanted = {"hours": hours, "seed": seed, "workers": self.preset.record_workers}
+        made = read_json(raw_done)
+        if made is not None and (differences := setting_differences(made, wanted)):
+            raise StageSettingsError(
+                f"the {name} play in {self.out} was recorded with {'; '.join(differences)}; every run of this folder "
+                "trained on it. Use another --output for other play."
+            )
         if not raw_done.exists():
             for leftover in (raw, raw.with_name(raw.name + SHARDS_DIR)):  # an interrupted recording's
                 shutil.rmtree(leftover, ignore_errors=True)
@@ -184,7 +285,7 @@ class Benchmark:
             if self.preset.record_workers > 1:
                 args += ["--workers", str(self.preset.record_workers)]
             _, seconds = self.execute(f"record {name}", args, f"record_{name}")
-            write_json(raw_done, {"hours": hours, "seed": seed, "seconds": seconds})
+            write_json(raw_done, {**wanted, "seconds": seconds})
             self.say(f"    done in {seconds:.0f} s")
         if not seg_done.exists():
             if segmented.exists():
@@ -226,14 +327,20 @@ class Benchmark:
     def train(self, key: RunKey, dataset: tuple[Path, str]) -> dict:
         run = self.run_dir(key)
         done = run / "train.done.json"
-        if (result := read_json(done)) is not None:
+        settings = self.stage_settings("train", key)
+        if (result := self.kept(done, "train", key.name, settings)) is not None:
             self.say(f"  train {key.name}: done before ({result['train_s']:.0f} s), kept")
             return result
         run.mkdir(parents=True, exist_ok=True)
         out = run / "train"
         steps, batch = self.budget(key.method)
         resume_config = self.checkpoint(key) / "train_config.json"
-        if resume_config.exists():
+        started_with = run / "train.settings.json"  # an unfinished training resumes only with its own settings
+        if resume_config.exists() and read_json(started_with) is not None:
+            self.kept(started_with, "train", key.name, settings)
+        if not started_with.exists() and out.exists():
+            shutil.rmtree(out)  # an unfinished training from before settings were kept: start it again
+        if resume_config.exists() and started_with.exists():
             self.say(f"  train {key.name}: resuming from {self.checkpoint(key).resolve().parent.name}")
             args = [command_path("lerobot-train"), f"--config_path={resume_config}", "--resume=true"]
             resumed = True
@@ -252,14 +359,15 @@ class Benchmark:
                 f"--job_name={key.folder}_seed{key.seed}", "--wandb.enable=false",
             ]
             resumed = False
+            write_json(started_with, {"settings": settings})
         log_name = f"train_{key.folder}_seed{key.seed}"
         text, seconds = self.execute(f"train {key.name}", args, log_name, progress=True)
         l1 = [float(m["l1"]) for line in text.splitlines() if (m := L1_LINE.search(line))]
         windows = self.windows_per_frame(key.method)
         result = {"method": key.method, "seed": key.seed, "steps": steps, "batch_size": batch,
-                  "train_s": seconds, "resumed": resumed, "policy_flags": [*self.policy_flags(key.method), *key.extra_flags],
+                  "train_s": seconds, "resumed": resumed, "policy_flags": settings["policy_flags"],
                   "windows_per_frame": windows, "final_l1": l1[-1] if l1 else None,
-                  **throughput(text, batch * windows, steps, seconds)}
+                  **throughput(text, batch * windows, steps, seconds), "settings": settings}
         write_json(done, result)
         self.say(f"    done in {seconds:.0f} s, {result['samples_per_s']:.0f} samples/s")
         return result
@@ -271,14 +379,15 @@ class Benchmark:
         the same checkpoint (``runs/.../<label>``, e.g. under world noise)."""
         run = self.run_dir(key)
         done = run / f"{label}.done.json"
-        if (result := read_json(done)) is not None:
+        settings = self.stage_settings("eval", key, env_flags)
+        if (result := self.kept(done, "eval", f"{key.name} ({label})", settings)) is not None:
             self.say(f"  eval {key.name}: done before, kept")
             return result
         out = run / label
         if out.exists():
             shutil.rmtree(out)
         n = self.preset.episodes_per_task
-        batch = max(1, min(self.preset.eval_batch_size, n))
+        batch = self.eval_batch()
         self.say(f"  eval {key.name}: all tasks in one lerobot-eval call, {n} episodes each (batch {batch})")
         log_name = f"{label}_{key.folder}_seed{key.seed}"
         try:
@@ -305,7 +414,7 @@ class Benchmark:
             successes = [s for e in info["per_task"] for s in e["metrics"]["successes"]]
             info["overall"] = {"pc_success": 100.0 * sum(successes) / max(len(successes), 1)}
         result = {"method": key.method, "seed": key.seed, "variant": key.variant, "env_flags": list(env_flags),
-                  "eval_s": seconds, **parse_eval_info(info)}
+                  "eval_s": seconds, **parse_eval_info(info), "settings": settings}
         write_json(done, result)
         summary = ", ".join(f"{t} {v['success']:.0%}" for t, v in result["tasks"].items())
         self.say(f"    done in {seconds:.0f} s: {summary}")
@@ -320,7 +429,8 @@ class Benchmark:
             return None
         run = self.run_dir(key)
         done = run / "diagnose.json"
-        if (report := read_json(done)) is not None:
+        settings = self.stage_settings("diagnose", key)
+        if (report := self.kept(done, "diagnose", key.name, settings)) is not None:
             self.say(f"  diagnose {key.name}: done before, kept")
             return report
         self.say(f"  diagnose {key.name}: {episodes} episodes per task with the prior's and the posterior's z")
@@ -328,7 +438,7 @@ class Benchmark:
         self.execute(f"diagnose {key.name}", [command_path("plato-diagnose"), f"--checkpoint={self.checkpoint(key)}",
                                              f"--episodes={episodes}", f"--output={tmp}"],
                      f"diagnose_{key.folder}_seed{key.seed}", progress=True)
-        report = {"method": key.method, "seed": key.seed, **read_json(tmp)}
+        report = {"method": key.method, "seed": key.seed, **read_json(tmp), "settings": settings}
         write_json(done, report)
         tmp.unlink()
         return report

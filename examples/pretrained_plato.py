@@ -32,6 +32,7 @@ from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
 import plato_lerobot  # noqa: F401  registers the policies, plato/Block2D-v0 and --env.type=plato_block2d
 from plato_lerobot import features as F
+from plato_lerobot.policies.common.checkpoint_check import require_safe_checkpoint
 
 CHECKPOINT = os.environ.get("PLATO_CHECKPOINT", "outputs/demo/runs/plato/seed0/train/checkpoints/last/pretrained_model")
 POLICY_TYPE = os.environ.get("PLATO_POLICY_TYPE")  # None: the type in the checkpoint's config.json
@@ -49,6 +50,7 @@ torch.set_num_threads(1)
 # waypoint action.
 
 # %%
+CHECKPOINT = str(require_safe_checkpoint(CHECKPOINT))  # processor classes and files checked before anything loads
 config = PreTrainedConfig.from_pretrained(CHECKPOINT)
 if POLICY_TYPE is not None and POLICY_TYPE != config.type:
     raise SystemExit(f"{CHECKPOINT} holds a '{config.type}' policy, not '{POLICY_TYPE}'")

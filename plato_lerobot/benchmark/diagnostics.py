@@ -44,6 +44,9 @@ def load_policy(checkpoint: str):
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
+    from plato_lerobot.policies.common.checkpoint_check import require_safe_checkpoint
+
+    checkpoint = str(require_safe_checkpoint(checkpoint))  # before LeRobot instantiates what it names
     config = PreTrainedConfig.from_pretrained(checkpoint)
     policy = get_policy_class(config.type).from_pretrained(checkpoint)
     policy.config.device = "cpu"

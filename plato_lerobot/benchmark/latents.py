@@ -109,6 +109,9 @@ def posterior_latents(checkpoint: Path, frames, window: np.ndarray) -> np.ndarra
 
     from plato_lerobot.policies.common.batching import NormalisedFrames
 
+    from plato_lerobot.policies.common.checkpoint_check import require_safe_checkpoint
+
+    require_safe_checkpoint(checkpoint)  # before LeRobot instantiates the processor steps it names
     config = json.loads((Path(checkpoint) / "config.json").read_text())
     policy = get_policy_class(config["type"]).from_pretrained(str(checkpoint))
     policy.eval()

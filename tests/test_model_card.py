@@ -109,6 +109,7 @@ def test_the_eval_command_names_the_trained_world(pushed_card):
     env = EnvConfig.get_choice_class(env_type)(task="all")  # a registered env type, and `all` resolves
     assert "push_left" in env.task_names()
     assert f"--dataset.repo_id={DATASET}" in command(pushed_card, "lerobot-train")
+    assert command(pushed_card, "plato-inspect") == f"plato-inspect {POLICY_REPO} --world block2d"  # before loading it
 
 
 def test_the_python_example_loads_the_checkpoint(trained, pushed_card, tmp_path):

@@ -644,3 +644,36 @@ def test_workers_keep_the_recording_settings_through_the_merge(tmp_path):
     record.main(["--world", "block2d", "--episodes", "2", "--workers", "2", "--root", str(root), "--repo-id", "local/play"])
     assert json.loads((root / "meta" / "plato_recording.json").read_text()) == {
         "world": "block2d", "source": "scripted", "action_labels": "phase", "yaw_range": None, "video": False, "fps": F.FPS}
+
+
+@pytest.mark.parametrize("repo_id", ["../escape", "bad id/with space", "a/b/c"])
+def test_repo_ids_follow_the_hubs_rules(tmp_path, repo_id, capsys):
+    """``../escape`` was accepted: LeRobot keeps a dataset at HF_LEROBOT_HOME/<repo id>, outside it then."""
+    with pytest.raises(SystemExit):
+        record.parse_args(["--world", "block2d", "--root", str(tmp_path / "r"), "--repo-id", repo_id])
+    assert "is not a Hub repo id: use namespace/name" in capsys.readouterr().err
+
+
+def test_infinite_hours_and_too_many_workers(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        record.parse_args(["--world", "block2d", "--root", str(tmp_path / "r"), "--repo-id", "local/r", "--hours", "inf"])
+    assert "--hours must be a finite number" in capsys.readouterr().err
+    args = record.parse_args(["--world", "block2d", "--root", str(tmp_path / "r"), "--repo-id", "local/r",
+                              "--episodes", "2", "--workers", "64"])
+    assert args.workers == 2 and "--workers 64 clamped to 2" in capsys.readouterr().out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="ulimit -f")
+def test_a_full_disk_names_resume_and_keeps_the_closed_episodes(tmp_path):
+    """A file-size limit (as a full disk) ended in a raw ``OSError [Errno 27]`` with no word of --resume."""
+    root = tmp_path / "play"
+    command = " ".join([sys.executable, "-m", "plato_lerobot.datasets.record", "--world", "block2d", "--root", str(root),
+                        "--repo-id", "local/play", "--episodes", "400", "--close-every", "1"])
+    done = subprocess.run(["bash", "-c", f"ulimit -f 512 && {command}"], capture_output=True, text=True, timeout=600)
+    assert done.returncode != 0
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith("plato-record: File too large while writing") and "--resume" in last, done.stderr[-3000:]
+    assert "--close-every 1 s" in last
+    record.main(["--world", "block2d", "--root", str(root), "--repo-id", "local/play", "--episodes", "3", "--resume"])
+    ids = record.recorded_episode_ids(root)
+    assert len(ids) >= 3 and sorted(ids) == list(range(len(ids))) and load(root).meta.total_episodes == len(ids)

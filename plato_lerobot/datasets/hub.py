@@ -1,10 +1,12 @@
-"""Pushing datasets to the Hugging Face Hub with LeRobot's own ``push_to_hub``."""
+"""Pushing datasets to the Hugging Face Hub with LeRobot's own ``push_to_hub``, and repo ids by the Hub's rules."""
 
 from __future__ import annotations
 
+import argparse
 import os
 
 from huggingface_hub import get_token
+from huggingface_hub.utils import HFValidationError, validate_repo_id
 
 from plato_lerobot.datasets.cards import card_kwargs, write_card
 
@@ -18,6 +20,20 @@ def require_hub_token() -> None:
             "--push-to-hub needs a Hugging Face token with write access: run `hf auth login` "
             "(or set HF_TOKEN), then rerun. Nothing was pushed."
         )
+
+
+def repo_id(text: str) -> str:
+    """An argparse type: a repo id by the Hub's rules (``namespace/name``, letters, digits, ``-_.``).
+
+    LeRobot keeps a dataset without ``--root`` at ``HF_LEROBOT_HOME/<repo id>``, so an id such as
+    ``../../x`` would write outside it, and one with spaces could never be pushed.
+    """
+    try:
+        validate_repo_id(text)
+    except HFValidationError as error:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a Hub repo id: use namespace/name of letters, digits, "
+                                         "'-', '_' and '.', e.g. local/block2d_play or user/block2d_play") from None
+    return text
 
 
 def push_dataset(dataset, world: str, hub_body: str, local_body: str, private: bool = False) -> None:

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
+import math
 import multiprocessing as mp
 import os
 import queue as queue_lib
@@ -44,6 +46,7 @@ from plato_lerobot import features as F
 from plato_lerobot.datasets import episode_ids
 from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
+from plato_lerobot.datasets.hub import repo_id as hub_repo_id
 from plato_lerobot.datasets.lock import writer_lock
 from plato_lerobot.datasets.recording_settings import check_resume, read_settings, recording_settings, write_settings
 from plato_lerobot.envs import WORLDS
@@ -586,7 +589,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     budget.add_argument("--episodes", type=int, help="number of episodes (in total, when resuming)")
     budget.add_argument("--hours", type=float, help="hours of play at 10 Hz instead of a number of episodes")
     parser.add_argument("--root", type=Path, required=True, help="dataset folder")
-    parser.add_argument("--repo-id", required=True, help="e.g. local/block2d_play or user/block2d_play")
+    parser.add_argument("--repo-id", required=True, type=hub_repo_id, help="e.g. local/block2d_play or user/block2d_play")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=1, help="parallel recording processes (scripted play)")
     parser.add_argument("--resume", action="store_true", help="append to the dataset at --root")
@@ -618,11 +621,40 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error("--workers and --episodes must be positive")
     if args.hours is not None and not args.hours * 3600 * F.FPS >= 1:  # `not >=` also catches nan
         parser.error(f"--hours must cover at least one frame at {F.FPS} Hz (>= {1 / (3600 * F.FPS):.1e}), got {args.hours}")
+    if args.hours is not None and not math.isfinite(args.hours):
+        parser.error(f"--hours must be a finite number of hours, got {args.hours}")
+    if args.workers > 1:
+        args.workers = clamp_workers(args.workers, args.episodes)
     if not args.close_every > 0:
         parser.error(f"--close-every must be a positive number of seconds, got {args.close_every}")
     if args.max_episode_steps < 1:
         parser.error(f"--max-episode-steps must be at least 1 (frames per episode), got {args.max_episode_steps}")
     return args
+
+
+DISK_FULL = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)  # no space, a file-size limit (ulimit -f), a quota
+DISK_FULL_TEXT = ("No space left on device", "File too large", "Disk quota exceeded")  # pyarrow's IOError text
+
+
+def disk_full_cause(error: BaseException | None) -> OSError | None:
+    """The full-disk or file-size-limit error behind ``error``, if any: LeRobot, reopening the damaged file
+    in a ``finally``, often raises ``DatasetGenerationError`` on top of it."""
+    while error is not None:
+        if isinstance(error, OSError) and (error.errno in DISK_FULL or any(t in str(error) for t in DISK_FULL_TEXT)):
+            return error
+        error = error.__cause__ or error.__context__
+    return None
+
+
+def clamp_workers(workers: int, episodes: int | None) -> int:
+    """No more workers than episodes or cores: each extra one only costs a start-up (64 for 4 episodes
+    were unfinished after 120 s)."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    clamped = max(1, min(workers, cores, episodes or workers))
+    if clamped < workers:
+        print(f"note: --workers {workers} clamped to {clamped} ({cores} cores"
+              + (f", {episodes} episodes" if episodes else "") + ")")
+    return clamped
 
 
 def root_before(root: Path) -> str | None:
@@ -732,7 +764,17 @@ def main(argv: list[str] | None = None) -> None:
         require_display()  # before the dataset is created, not after 2,000 idle frames
     frame_budget = None if args.hours is None else int(args.hours * 3600 * F.FPS)
     with writer_lock(args.root, "rerun with --resume"):  # one writer per root: a second one refuses, naming the PID
-        record_locked(args, frame_budget)
+        try:
+            record_locked(args, frame_budget)
+        except Exception as raised:
+            if (error := disk_full_cause(raised)) is None:
+                raise
+            raise SystemExit(
+                f"plato-record: {error.strerror or error} while writing {args.root} ({error.filename or 'a data file'}): the "
+                f"episodes since the last close are lost (the files are closed every --close-every "
+                f"{args.close_every:g} s), every earlier one is kept. Free space (or raise the file-size limit), then "
+                "rerun the same command with --resume: it repairs the unreadable tail and records the rest."
+            ) from None
 
 
 def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:

@@ -54,6 +54,7 @@ from tqdm import tqdm
 from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
 from plato_lerobot.datasets.hub import push_dataset, require_hub_token
+from plato_lerobot.datasets.hub import repo_id as hub_repo_id
 from plato_lerobot.datasets.integrity import non_finite_message, readable_problem
 from plato_lerobot.datasets.lock import DatasetLocked, ensure_not_being_written, writer_lock
 from plato_lerobot.envs.registry import DEFAULT_MAX_INTERACTION_LENGTH, WORLDS, max_interaction_length
@@ -669,10 +670,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--input", type=Path, help="root folder of the raw play dataset")
     parser.add_argument(
-        "--input-repo-id", help="repo id of the input: a Hub id without --input, else a label (default local/<folder>)"
+        "--input-repo-id", type=hub_repo_id, help="repo id of the input: a Hub id without --input, else a label (default local/<folder>)"
     )
     parser.add_argument("--output", type=Path, help="root of the new dataset (default $HF_LEROBOT_HOME/<repo id>)")
-    parser.add_argument("--output-repo-id", help="repo id of the new dataset (default <input repo id>_segmented)")
+    parser.add_argument("--output-repo-id", type=hub_repo_id, help="repo id of the new dataset (default <input repo id>_segmented)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --output folder")
     parser.add_argument(
         "--max-interaction-length",

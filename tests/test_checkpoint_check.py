@@ -26,18 +26,28 @@ BIN = Path(sys.executable).parent
 
 @pytest.fixture(scope="module")
 def checkpoints(block2d_play, tmp_path_factory) -> dict[str, Path]:
-    """A 2-step PLATO and gc_act checkpoint trained by lerobot-train on the session's Block2D play."""
+    """A 2-step PLATO checkpoint trained by lerobot-train on the session's Block2D play, and a gc_act one
+    built by LeRobot's factory and saved as lerobot-train saves it (its goal step included)."""
+    from lerobot.configs import PreTrainedConfig
+    from lerobot.datasets import LeRobotDatasetMetadata
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+
+    import lerobot_policy_plato  # noqa: F401  (registers the policy types)
+
     out = tmp_path_factory.mktemp("checkpoints")
-    found = {}
-    for policy_type in ("plato", "gc_act"):
-        done = subprocess.run([
-            str(BIN / "lerobot-train"), f"--policy.type={policy_type}", "--dataset.repo_id=local/segmented",
-            f"--dataset.root={block2d_play['segmented']}", "--policy.device=cpu", "--policy.push_to_hub=false",
-            "--batch_size=4", "--steps=2", "--save_freq=2", "--num_workers=0", f"--output_dir={out / policy_type}",
-        ], capture_output=True, text=True, timeout=600)
-        assert done.returncode == 0, done.stderr[-3000:]
-        found[policy_type] = out / policy_type / "checkpoints" / "last" / "pretrained_model"
-    return found
+    done = subprocess.run([
+        str(BIN / "lerobot-train"), "--policy.type=plato", "--dataset.repo_id=local/segmented",
+        f"--dataset.root={block2d_play['segmented']}", "--policy.device=cpu", "--policy.push_to_hub=false",
+        "--batch_size=4", "--steps=2", "--save_freq=2", "--num_workers=0", f"--output_dir={out / 'plato'}",
+    ], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    meta = LeRobotDatasetMetadata("local/segmented", root=block2d_play["segmented"])
+    config = PreTrainedConfig.get_choice_class("gc_act")(device="cpu", push_to_hub=False)
+    policy = make_policy(config, ds_meta=meta)
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
+    for part in (policy, pre, post):
+        part.save_pretrained(out / "gc_act")
+    return {"plato": out / "plato" / "checkpoints" / "last" / "pretrained_model", "gc_act": out / "gc_act"}
 
 
 def copy_of(checkpoint: Path, tmp_path: Path) -> Path:
@@ -52,6 +62,8 @@ def test_a_trained_checkpoint_is_safe_and_its_world_is_named(checkpoints, policy
     assert report.ok, report.problems
     assert report.policy_type == policy_type and report.world == "block2d"
     assert "model.safetensors" in report.tensors and any("normalizer_processor" in s for s in report.steps)
+    if policy_type == "gc_act":  # our own registered step is accepted
+        assert any("plato_append_goal_to_environment_state" in s for s in report.steps), report.steps
     wrong = inspect_checkpoint(checkpoints[policy_type], world="block3d_flat")
     assert wrong.problems == ["trained on block2d play, not on block3d_flat play: evaluate it with "
                               "--env.type=plato_block2d"]

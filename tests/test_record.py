@@ -669,7 +669,7 @@ def test_a_full_disk_names_resume_and_keeps_the_closed_episodes(tmp_path):
     root = tmp_path / "play"
     command = " ".join([sys.executable, "-m", "plato_lerobot.datasets.record", "--world", "block2d", "--root", str(root),
                         "--repo-id", "local/play", "--episodes", "400", "--close-every", "1"])
-    done = subprocess.run(["bash", "-c", f"ulimit -f 512 && {command}"], capture_output=True, text=True, timeout=600)
+    done = subprocess.run(["bash", "-c", f"ulimit -f 128 && {command}"], capture_output=True, text=True, timeout=600)
     assert done.returncode != 0
     last = done.stderr.strip().splitlines()[-1]
     assert last.startswith("plato-record: File too large while writing") and "--resume" in last, done.stderr[-3000:]

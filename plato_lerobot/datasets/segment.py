@@ -60,6 +60,7 @@ from plato_lerobot.datasets.lock import DatasetLocked, ensure_not_being_written,
 from plato_lerobot.envs.registry import DEFAULT_MAX_INTERACTION_LENGTH, WORLDS, max_interaction_length
 from plato_lerobot.features import (
     CONTACT,
+    FPS,
     CONTACT_SMOOTHED,
     GOAL_END,
     INTERACTION_END,
@@ -491,6 +492,17 @@ def require_finite(dataset: LeRobotDataset, raw: RawPlay) -> None:
         raise SegmentationError(problem)
 
 
+def require_world_rate(dataset: LeRobotDataset) -> None:
+    """A recording of one of our worlds is 10 Hz play; another fps in ``meta/info.json`` (an edited file) would
+    be carried into the segmented play and make motion speeds and evaluation timing wrong without a word."""
+    world = dataset.meta.robot_type
+    if world in WORLDS and int(round(dataset.meta.fps)) != FPS:
+        raise SegmentationError(
+            f"{dataset.root}/meta/info.json says fps {dataset.meta.fps}, but {world} play is recorded at {FPS} Hz "
+            f"(every world steps at {FPS} Hz): set \"fps\": {FPS} there if the file was edited, or re-record it."
+        )
+
+
 def output_features(result: Segmentation, raw: RawPlay) -> dict[str, tuple[np.ndarray, dict]]:
     """The new columns in ``dataset_tools.modify_features``'s ``{key: (values, info)}`` form."""
     info = segmentation_features()
@@ -857,6 +869,7 @@ def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, outpu
         raise SegmentationError(missing_stats_message(dataset.root, input_repo_id, "the input"))
     raw = read_raw_play(dataset, args.from_motion)
     require_finite(dataset, raw)
+    require_world_rate(dataset)
     plot_episode = None
     if args.plot_timeline is not None:
         matches = np.flatnonzero(raw.episode_index == args.plot_timeline)

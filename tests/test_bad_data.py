@@ -1,5 +1,6 @@
-"""NaN or inf never trains: plato-segment and every method's training data reader name the frame,
-and a loss that turns non-finite stops training before a NaN checkpoint is written.
+"""Bad numbers never train. NaN or inf: plato-segment and every method's training data reader name the
+frame, and a loss that turns non-finite stops training before a NaN checkpoint is written. A rate
+other than the world's: plato-segment refuses it.
 
 Before these checks a NaN written into ``observation.environment_state`` went through plato-segment
 without a word, Play-GCBC trained on it to ``loss:nan`` and saved 190,467 NaN parameters with exit 0.
@@ -7,6 +8,7 @@ without a word, Play-GCBC trained on it to ``loss:nan`` and saved 190,467 NaN pa
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -89,3 +91,15 @@ def test_a_non_finite_loss_stops_training_before_the_step(play):
         next(policy.parameters()).fill_(float("nan"))  # a diverged run
     with pytest.raises(NonFiniteLossError, match="no NaN checkpoint is written.*optimizer_lr"):
         policy.forward(batch)
+
+
+def test_plato_segment_refuses_another_rate_than_the_worlds(play, tmp_path, capsys):
+    """info.json with fps 30 over 10 Hz Block2D play was carried through silently."""
+    raw = tmp_path / "raw"
+    shutil.copytree(play["raw"], raw)
+    info = json.loads((raw / "meta" / "info.json").read_text())
+    (raw / "meta" / "info.json").write_text(json.dumps({**info, "fps": 30}))
+    with pytest.raises(SystemExit):
+        seg.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "says fps 30, but block2d play is recorded at 10 Hz" in line and not (tmp_path / "out").exists()

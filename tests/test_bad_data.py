@@ -1,6 +1,7 @@
 """Bad numbers never train. NaN or inf: plato-segment and every method's training data reader name the
 frame, and a loss that turns non-finite stops training before a NaN checkpoint is written. A rate
-other than the world's: plato-segment refuses it.
+other than the world's: plato-segment refuses it. A training run that would evaluate in another world
+than its dataset's: refused when training starts.
 
 Before these checks a NaN written into ``observation.environment_state`` went through plato-segment
 without a word, Play-GCBC trained on it to ``loss:nan`` and saved 190,467 NaN parameters with exit 0.
@@ -10,6 +11,8 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +32,8 @@ from plato_lerobot.datasets.integrity import NonFiniteDataError
 from plato_lerobot.policies.common.finite import NonFiniteLossError
 
 DATA_FILE = "data/chunk-000/file-000.parquet"
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
 BAD_EPISODE, BAD_FRAME = 1, 7
 
 
@@ -103,3 +108,31 @@ def test_plato_segment_refuses_another_rate_than_the_worlds(play, tmp_path, caps
         seg.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert "says fps 30, but block2d play is recorded at 10 Hz" in line and not (tmp_path / "out").exists()
+
+
+def test_training_refuses_an_eval_world_other_than_the_datasets(play, tmp_path):
+    from plato_lerobot.policies.common.world_layout import WorldLayoutError, check_training_env
+
+    meta = LeRobotDatasetMetadata("local/segmented", root=play["segmented"])
+    check_training_env(meta, [f"--config_path={REPO / 'configs' / 'block2d' / 'plato.json'}"])  # its env: block2d
+    check_training_env(meta, [])  # no evaluation during training
+    config = tmp_path / "config.json"  # another world's config with an in-training evaluation
+    config.write_text(json.dumps({**json.loads((REPO / "configs" / "block2d" / "plato.json").read_text()),
+                                  "env": {"type": "plato_block3d_flat", "task": "push_left"}}))
+    for argv in ([f"--config_path={config}"], ["--env.type=plato_block3d_flat"]):
+        with pytest.raises(WorldLayoutError, match="would evaluate in plato_block3d_flat .* is block2d play.*"
+                                                   r"--env.type=plato_block2d \(configs/block2d/<method>.json\)"):
+            check_training_env(meta, argv)
+
+
+def test_lerobot_train_in_another_worlds_env_stops_before_the_first_step(play, tmp_path):
+    """3D play trained with configs/block2d/plato.json (env plato_block2d) trained to the end, then failed at the
+    first evaluation; here Block2D play with a Block3D env, the same mismatch the other way round."""
+    done = subprocess.run([
+        str(BIN / "lerobot-train"), "--policy.type=plato", "--env.type=plato_block3d_flat", "--env.task=push_left",
+        "--dataset.repo_id=local/segmented", f"--dataset.root={play['segmented']}", "--policy.device=cpu",
+        "--policy.push_to_hub=false", "--steps=2", "--batch_size=2", "--num_workers=0",
+        f"--output_dir={tmp_path / 'train'}", "--wandb.enable=false",
+    ], capture_output=True, text=True, timeout=600)
+    assert done.returncode != 0 and "WorldLayoutError" in done.stderr, done.stderr[-3000:]
+    assert "--env.type=plato_block2d" in done.stderr and not (tmp_path / "train" / "checkpoints").exists()

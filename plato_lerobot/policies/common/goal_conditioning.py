@@ -138,8 +138,10 @@ class GoalConditionedTraining:
         self.hindsight: HindsightGoals | None = None
         if dataset_meta is not None:
             from plato_lerobot.policies.common.sampler import require_segmented
+            from plato_lerobot.policies.common.world_layout import check_training_env
 
             require_segmented(dataset_meta.features, dataset_meta.root, dataset_meta.repo_id)
+            check_training_env(dataset_meta)  # the world it evaluates in is the dataset's, before any step
             if self.config.goal_source == "hindsight":
                 stats = dataset_stats if dataset_stats is not None else dataset_meta.stats
                 stats = normalising_stats(stats, self.config.goal_statistics)

@@ -31,6 +31,7 @@ from plato_lerobot.policies.common.networks import PosteriorEncoder, PriorEncode
 from plato_lerobot.policies.common.noise import gaussian
 from plato_lerobot.policies.common.processing import normalising_stats
 from plato_lerobot.policies.common.sampler import PlayFrames, require_segmented
+from plato_lerobot.policies.common.world_layout import check_training_env
 
 DIVERGED_FIX = ("If the data are finite (the sampler checks them), the run diverged: lower --policy.optimizer_lr, or "
                 "clamp outlier inputs with --policy.input_clip=10 (docs/training.md, 'KL spikes in 3D').")
@@ -71,6 +72,7 @@ class PlayPolicy(PreTrainedPolicy):
         super().__init__(config)
         if dataset_meta is not None:
             require_segmented(dataset_meta.features, dataset_meta.root, dataset_meta.repo_id)
+            check_training_env(dataset_meta)  # the world it evaluates in is the dataset's, before any step
         config.validate_features()
         self.config = config
         self.latent_dim = getattr(config, "latent_dim", 0)

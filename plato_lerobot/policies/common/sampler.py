@@ -130,7 +130,7 @@ def episode_selection(argv: Sequence[str] | None = None) -> tuple[str, str] | No
     from lerobot.configs.parser import parse_arg
 
     args = sys.argv[1:] if argv is None else list(argv)
-    from_file = _config_file_dataset(parse_arg("config_path", args))
+    from_file = config_file_section(parse_arg("config_path", args), "dataset")
     for name, is_unset in (("episodes", _episodes_unset), ("eval_split", _split_unset)):
         value = parse_arg(f"dataset.{name}", args)
         if value is None and from_file.get(name) is not None:
@@ -151,8 +151,8 @@ def _split_unset(value: str) -> bool:
         return False  # LeRobot refuses it itself; here it is a selection all the same
 
 
-def _config_file_dataset(path: str | None) -> dict:
-    """The ``dataset`` section of a ``--config_path`` file (train_config.json), or {} when there is none."""
+def config_file_section(path: str | None, name: str) -> dict:
+    """The ``name`` section (``dataset``, ``env``) of a ``--config_path`` file, or {} when there is none."""
     if not path or not Path(path).is_file():
         return {}
     import yaml  # parses JSON too
@@ -161,7 +161,7 @@ def _config_file_dataset(path: str | None) -> dict:
         config = yaml.safe_load(Path(path).read_text())
     except yaml.YAMLError:
         return {}  # LeRobot reports an unreadable config itself
-    section = config.get("dataset") if isinstance(config, dict) else None
+    section = config.get(name) if isinstance(config, dict) else None
     return section if isinstance(section, dict) else {}
 
 

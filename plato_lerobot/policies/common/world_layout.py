@@ -11,6 +11,8 @@ match, so the message says which world each side is and what to run instead.
 """
 
 import json
+import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -125,3 +127,41 @@ class WorldLayoutCheck:
         if any(widths[key] != trained[key] for key in widths):
             raise widths_mismatch(self.config, widths)
         super()._check_widths(values)
+
+
+def training_env_type(argv: Sequence[str] | None = None) -> str | None:
+    """The ``--env.type`` lerobot-train evaluates in: the command line's, else its ``--config_path`` file's."""
+    from lerobot.configs.parser import parse_arg
+
+    from plato_lerobot.policies.common.sampler import config_file_section
+
+    args = sys.argv[1:] if argv is None else list(argv)
+    return parse_arg("env.type", args) or config_file_section(parse_arg("config_path", args), "env").get("type")
+
+
+def dataset_has_layout(features: dict, layout: WorldLayout) -> bool:
+    """Whether a dataset's features are ``layout``'s play: by feature names where recorded, else by widths."""
+    robot, objects = features[OBS_STATE].get("names"), features[OBS_ENV_STATE].get("names")
+    if robot and objects:
+        return (tuple(robot), tuple(objects)) == (layout.robot_names, layout.object_names)
+    return (features[OBS_STATE]["shape"][0], features[OBS_ENV_STATE]["shape"][0]) == (
+        len(layout.robot_names), len(layout.object_names))
+
+
+def check_training_env(dataset_meta, argv: Sequence[str] | None = None) -> None:
+    """When training starts: the world lerobot-train evaluates in (``--env.type=plato_<world>``) is the
+    dataset's. Block3D play trained with ``configs/block2d/plato.json`` trained to the end, then failed at
+    the first evaluation with "size of tensor a (5) must match (15)"."""
+    env_type = training_env_type(argv)
+    world = env_type.removeprefix("plato_") if env_type and env_type.startswith("plato_") else None
+    env_layout = next((layout for layout in known_layouts() if layout.world == world), None)
+    if env_layout is None or dataset_has_layout(dataset_meta.features, env_layout):
+        return
+    played = [layout for layout in known_layouts() if dataset_has_layout(dataset_meta.features, layout)]
+    what = f"{played[0].world} play" if played else "play of no PLATO world"
+    fix = (f"train with --env.type=plato_{played[0].world} (configs/{played[0].world}/<method>.json)" if played
+           else "drop --env.type (no evaluation during training)")
+    raise WorldLayoutError(
+        f"lerobot-train would evaluate in {env_type} ({env_layout.describe()}), but the dataset "
+        f"{dataset_meta.repo_id} is {what}: the first evaluation would fail on the observation widths. {fix}."
+    )

@@ -96,3 +96,24 @@ def test_damaged_files_are_named_with_the_fix(checkpoints, tmp_path):
     assert any("'no_such_step', which no installed" in p for p in problems), problems
     done = subprocess.run([str(BIN / "plato-inspect"), str(checkpoint)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 1 and "do not load it: 3 problem(s)" in done.stdout
+
+
+def test_plato_diagnose_names_another_worlds_checkpoint_or_dataset(checkpoints, block2d_play, tmp_path):
+    """Another world's checkpoint or dataset ended in a raw tensor-shape error."""
+    from plato_lerobot.envs.registry import WORLDS
+
+    flat = WORLDS["block3d_flat"]
+    checkpoint = copy_of(checkpoints["plato"], tmp_path)
+    config = json.loads((checkpoint / "config.json").read_text())
+    config.update(robot_names=list(flat.agent_pos_names), object_names=list(flat.environment_state_names))
+    (checkpoint / "config.json").write_text(json.dumps(config))
+    dataset = tmp_path / "flat_play"  # the metadata of Block3D-Flat play is all the check reads
+    shutil.copytree(block2d_play["segmented"] / "meta", dataset / "meta")
+    info = json.loads((dataset / "meta" / "info.json").read_text())
+    info["features"]["observation.state"]["names"] = list(flat.agent_pos_names)
+    (dataset / "meta" / "info.json").write_text(json.dumps(info))
+    diagnose = [str(BIN / "plato-diagnose"), "--episodes=1", "--tasks=push_left"]
+    for args, message in (([f"--checkpoint={checkpoint}"], "trained on block3d_flat play, not on block2d play"),
+                          ([f"--checkpoint={checkpoints['plato']}", f"--dataset={dataset}"], "is not Block2D play")):
+        done = subprocess.run([*diagnose, *args], capture_output=True, text=True, timeout=300)
+        assert done.returncode == 2 and message in done.stderr, done.stderr[-2000:]

@@ -256,10 +256,20 @@ def main(argv: list[str] | None = None) -> None:
     if args.dataset is not None and not (args.dataset / "meta" / "stats.json").exists():
         parser.error(f"{args.dataset} is not a LeRobotDataset with statistics (no meta/stats.json): pass the "
                      "segmented play the checkpoint was trained on (plato-segment's --output)")
+    from plato_lerobot.policies.common.checkpoint_check import inspect_checkpoint
+    from plato_lerobot.policies.common.world_layout import dataset_has_layout, known_layouts
+
+    checked = inspect_checkpoint(args.checkpoint, world="block2d")  # read as data: nothing of it runs yet
+    if not checked.ok:
+        parser.error(f"{args.checkpoint}: " + "; ".join(checked.problems) + " (plato-diagnose rolls out Block2D only)")
     if args.dataset is not None:
         names = json.loads((args.dataset / "meta" / "info.json").read_text())["features"]
         if F.OBS_GOAL not in names or F.CONTACT_SMOOTHED not in names:
             parser.error(f"{args.dataset} is not segmented: run `plato-segment --input {args.dataset} --output <new root>`")
+        block2d = next(layout for layout in known_layouts() if layout.world == "block2d")
+        if not dataset_has_layout(names, block2d):
+            parser.error(f"{args.dataset} is not Block2D play (its {F.OBS_STATE} / {F.OBS_ENV_STATE} are not "
+                         f"Block2D's): pass the Block2D play the checkpoint was trained on")
     torch.set_num_threads(1)
     loaded = load_policy(args.checkpoint)
     report = diagnose(args.checkpoint, loaded, tasks, args.episodes)

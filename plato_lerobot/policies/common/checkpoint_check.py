@@ -92,20 +92,18 @@ def check_processors(root: Path, report: CheckpointReport) -> None:
             if not isinstance(step, dict):
                 report.problems.append(f"{where} is not a step description: {step!r}")
                 continue
-            if "registry_name" in step:
-                if step["registry_name"] not in registry:
-                    report.problems.append(f"{where} names {step['registry_name']!r}, which no installed LeRobot "
-                                           "or PLATO processor step registers")
-                else:
-                    report.steps.append(f"{name}: {step['registry_name']}")
-            elif "class" in step:
-                if step["class"] not in classes:
-                    report.problems.append(f"{where} would import and run {step['class']!r}, which is not a "
-                                           "registered processor step (LeRobot would instantiate it on load)")
-                else:
-                    report.steps.append(f"{name}: {step['class']}")
-            else:
+            by_name = "registry_name" in step
+            named = step.get("registry_name", step.get("class"))
+            if named is None:
                 report.problems.append(f"{where} names no registry_name or class")
+            elif named in (registry if by_name else classes):
+                report.steps.append(f"{name}: {named}")
+            elif by_name:
+                report.problems.append(f"{where} names {named!r}, which no installed LeRobot or PLATO processor step "
+                                       "registers")
+            else:
+                report.problems.append(f"{where} would import and run {named!r}, which is not a registered processor "
+                                       "step (LeRobot would instantiate it on load)")
             state = step.get("state_file")
             if state is not None and (Path(state).name != state or not (root / state).is_file()):
                 report.problems.append(f"{where}'s state_file {state!r} is not a file of the checkpoint folder")

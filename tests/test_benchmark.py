@@ -3,6 +3,7 @@ files and plots, resuming, and the example script / notebook on the trained PLAT
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -335,10 +336,24 @@ def start_benchmark_until_training(out: Path) -> tuple[subprocess.Popen, psutil.
     raise AssertionError(f"no lerobot-train started: {process.communicate(timeout=60)}")
 
 
+@pytest.fixture
+def benchmarks_started():
+    """Processes a test starts, killed with whatever they started when it ends (a failed test leaves none)."""
+    started: list[subprocess.Popen] = []
+    yield started
+    for process in started:
+        for child in children_of(process.pid):
+            with contextlib.suppress(psutil.Error):
+                child.kill()
+        process.kill()
+        process.communicate()
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc through psutil")
-def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tmp_path):
+def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tmp_path, benchmarks_started):
     out = tmp_path / "bench"
     process, trainer = start_benchmark_until_training(out)
+    benchmarks_started.append(process)
     process.send_signal(signal.SIGINT)  # to the benchmark alone, as `kill -INT`; a terminal signals the whole group
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr[-3000:]
@@ -347,6 +362,7 @@ def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tm
     assert not trainer.is_running(), "lerobot-train outlived the benchmark"
 
     process, trainer = start_benchmark_until_training(out)  # the rerun keeps the recorded play
+    benchmarks_started.append(process)
     process.kill()
     process.communicate(timeout=60)
     gone, alive = psutil.wait_procs([trainer], timeout=30)

@@ -175,7 +175,13 @@ def test_tsne_separates_clusters():
     centres = np.stack([y[labels == k].mean(0) for k in range(3)])
     spread = max(np.linalg.norm(y[labels == k] - centres[k], axis=1).mean() for k in range(3))
     gaps = [np.linalg.norm(centres[i] - centres[j]) for i in range(3) for j in range(i + 1, 3)]
-    assert min(gaps) > 3 * spread
+    # Separated clusters: a point's 5 nearest neighbours share its cluster (0.33 for a random embedding), and
+    # the centres lie apart by more than twice a cluster's mean radius. (3x held on one machine and failed on
+    # another, 81.4 vs 3 x 27.6: the embedding's last bits follow the BLAS kernels.)
+    distances = np.linalg.norm(y[:, None] - y[None], axis=2)
+    np.fill_diagonal(distances, np.inf)
+    purity = (labels[np.argsort(distances, axis=1)[:, :5]] == labels[:, None]).mean()
+    assert purity >= 0.95 and min(gaps) > 2 * spread
 
 
 def test_mean_se_and_eval_parsing():

@@ -660,7 +660,8 @@ def test_infinite_hours_and_too_many_workers(tmp_path, capsys):
     assert "--hours must be a finite number" in capsys.readouterr().err
     args = record.parse_args(["--world", "block2d", "--root", str(tmp_path / "r"), "--repo-id", "local/r",
                               "--episodes", "2", "--workers", "64"])
-    assert args.workers == 2 and "--workers 64 clamped to 2" in capsys.readouterr().out
+    expected = min(2, len(os.sched_getaffinity(0)))
+    assert args.workers == expected and f"--workers 64 clamped to {expected}" in capsys.readouterr().out
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="ulimit -f")

@@ -56,24 +56,33 @@ def test_reset_starts_drawer_and_cabinet_fully_open_or_closed(free_env):
     assert drawer == {0.0, round(room.DRAWER_TRAVEL, 3)} and cabinet == {0.0, round(room.CABINET_CLOSED_Q, 3)}
 
 
-def test_joints_stop_at_their_limits_and_desk_contact_does_not_count(free_env):
-    obs, _ = free_env.reset(seed=0)
-    b = free_env.bullet
-    for body, speed in ((free_env.drawer, -1.0), (free_env.cabinet, 3.0)):  # drive both past an end
-        b.setJointMotorControl2(body, 0, 0, targetVelocity=speed, force=50.0)  # 0 = VELOCITY_CONTROL
+def drive_joints_past_their_ends(env) -> dict:
+    obs, _ = env.reset(seed=0)
+    for body, speed in ((env.drawer, -1.0), (env.cabinet, 3.0)):
+        env.bullet.setJointMotorControl2(body, 0, 0, targetVelocity=speed, force=50.0)  # 0 = VELOCITY_CONTROL
     for _ in range(15):
-        obs, *_ = free_env.step(hold_still(obs))
-    state = obs[F.ENV_ENVIRONMENT_STATE]
+        obs, *_ = env.step(hold_still(obs))
+    return obs
+
+
+def test_joints_stop_at_their_limits_and_desk_contact_does_not_count(free_env):
+    state = drive_joints_past_their_ends(free_env)[F.ENV_ENVIRONMENT_STATE]
     assert -0.002 < state[room.DRAWER_Q] < 0.002, "drawer fully out, not beyond"
     assert abs(state[room.CABINET_Q] - room.CABINET_CLOSED_Q) < 0.01, "door stops at closed"
-    target = hold_still(obs)
-    target[0:3] = (0.30, 0.0, room.DESK_TOP_Z - 0.01)  # the fingers pressed onto the bare desk
-    if np.linalg.norm(obs[F.ENV_ENVIRONMENT_STATE][0:2] - target[0:2]) < 0.08:
-        target[0] = 0.40 if obs[F.ENV_ENVIRONMENT_STATE][0] < 0.3 else 0.22
-    for _ in range(40):
-        obs, _, _, _, info = free_env.step(target)
-    assert b.getContactPoints(bodyA=free_env.robot.body, bodyB=free_env.table), "touching the desk"
-    assert not info[F.INFO_CONTACT], "desk contact is not an interaction"
+    # The fingers pressed onto the bare desk, at the first spot where they touch the desk and nothing else
+    # (where the box and the door stand differs in the last digits between machines' physics).
+    b, robot = free_env.bullet, free_env.robot.body
+    for x in (0.30, 0.22, 0.26, 0.34):
+        obs = drive_joints_past_their_ends(free_env)
+        target = hold_still(obs)
+        target[0:3] = (x, 0.0, room.DESK_TOP_Z - 0.01)
+        for _ in range(40):
+            obs, _, _, _, info = free_env.step(target)
+        touched = {contact[2] for contact in b.getContactPoints(bodyA=robot)}
+        if touched == {free_env.table}:
+            assert not info[F.INFO_CONTACT], "desk contact is not an interaction"
+            return
+    raise AssertionError("the fingers never pressed on the bare desk alone")
 
 
 def test_success_thresholds():

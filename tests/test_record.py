@@ -673,7 +673,7 @@ def test_a_full_disk_names_resume_and_keeps_the_closed_episodes(tmp_path):
     done = subprocess.run(["bash", "-c", f"ulimit -f 128 && {command}"], capture_output=True, text=True, timeout=600)
     assert done.returncode != 0
     last = done.stderr.strip().splitlines()[-1]
-    assert last.startswith("plato-record: File too large while writing") and "--resume" in last, done.stderr[-3000:]
+    assert last.startswith("plato-record: ") and "File too large" in last and "--resume" in last, done.stderr[-3000:]
     assert "--close-every 1 s" in last
     record.main(["--world", "block2d", "--root", str(root), "--repo-id", "local/play", "--episodes", "3", "--resume"])
     ids = record.recorded_episode_ids(root)

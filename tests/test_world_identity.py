@@ -18,20 +18,29 @@ import plato_lerobot  # noqa: F401  (registers the gym ids)
 from plato_lerobot.envs import WORLDS
 from plato_lerobot.play.demonstrator import ScriptedPlay
 
+# A pair holds the digest computed on the Intel Xeon machines the worlds were built on, then the one an AMD EPYC
+# machine (no AVX-512, pybullet compiled there) computes for the same code: contact physics amplifies the last
+# bits of floating-point arithmetic, so some rollouts differ between machine kinds (docs/benchmark.md,
+# "Reproducing a table"). A code change gives a digest that is neither.
 GOAL_DIGESTS = {  # (world, task) at seed 0 -> sha256 prefix of goal demo, reset obs and every replayed step
     ("block2d", "push_left"): "0ae1e9e644177568",
-    ("block2d", "push_right"): "dacb026cd46a1f93",
-    ("block2d", "pull_left"): "4390d9c96224e0cf",
+    ("block2d", "push_right"): ("dacb026cd46a1f93", "77dff94f831c4a1a"),
+    ("block2d", "pull_left"): ("4390d9c96224e0cf", "ab3cc72cc9224659"),
     ("block2d", "pull_right"): "5f3f03642055b4fa",
     ("block2d", "lift"): "da34da2a20235d7c",
     ("block2d", "tip"): "7452d7ddf66e8f48",
-    ("block2d", "side_rotate"): "d56981b80fcd31dc",
-    ("block3d_flat", "rotate_pos"): "042532219adaf01d",
-    ("block3d_platforms", "lift_left"): "c3d45e2af1345bfc",
-    ("mug3d_platforms", "rotate_pos"): "11c4bfadc3062bd3",  # recorded when the world was added (issue 12)
+    ("block2d", "side_rotate"): ("d56981b80fcd31dc", "6adaad5545489cdd"),
+    ("block3d_flat", "rotate_pos"): ("042532219adaf01d", "d4dfebbf1593357b"),
+    ("block3d_platforms", "lift_left"): ("c3d45e2af1345bfc", "e12ed18f85fcc831"),
+    ("mug3d_platforms", "rotate_pos"): ("11c4bfadc3062bd3", "35b8fa9aa8c19bd2"),  # recorded when the world was added (issue 12)
 }
-PLAY_DIGESTS = {"block2d": ("57991c43f90e9b39", 150), "block3d_flat": ("2d232068642dd17b", 60),
-                "mug3d_platforms": ("9096c7b490864908", 60)}  # seed 3, steps
+PLAY_DIGESTS = {"block2d": ("57991c43f90e9b39", 150), "block3d_flat": (("2d232068642dd17b", "ffe8bd681e50b285"), 60),
+                "mug3d_platforms": (("9096c7b490864908", "2e087c6e71d6e89a"), 60)}  # seed 3, steps
+
+
+def known(digests: str | tuple[str, ...]) -> tuple[str, ...]:
+    """The digests of the machine kinds measured so far (one when they agree)."""
+    return (digests,) if isinstance(digests, str) else digests
 
 
 def _update(h, obs) -> None:
@@ -73,10 +82,10 @@ def play_digest(world: str, seed: int, steps: int) -> str:
 
 @pytest.mark.parametrize(("world", "task"), sorted(GOAL_DIGESTS))
 def test_goal_demo_and_replay_are_unchanged(world, task):
-    assert goal_digest(world, task, 0) == GOAL_DIGESTS[world, task]
+    assert goal_digest(world, task, 0) in known(GOAL_DIGESTS[world, task])
 
 
 @pytest.mark.parametrize("world", sorted(PLAY_DIGESTS))
 def test_scripted_play_is_unchanged(world):
-    digest, steps = PLAY_DIGESTS[world]
-    assert play_digest(world, 3, steps) == digest
+    digests, steps = PLAY_DIGESTS[world]
+    assert play_digest(world, 3, steps) in known(digests)

@@ -287,18 +287,25 @@ def test_playroom3d_smoke_benchmark(tmp_path):
 
 @pytest.mark.parametrize("flag", [["--steps", "0"], ["--steps", "-5"], ["--episodes-per-task", "0"],
                                   ["--hours-of-play", "nan"], ["--jobs", "0"]])
-def test_budgets_of_nothing_are_refused_when_parsed(flag, tmp_path):
+def test_budgets_of_nothing_are_refused_when_parsed(flag, tmp_path, capsys):
     """``--steps 0`` trained the config's 100,000 steps; ``--steps -5`` left a 0-step stage marked done."""
-    done = subprocess.run([*benchmark_command(), "--output", str(tmp_path / "b"), *flag], capture_output=True, text=True)
-    assert done.returncode == 2 and f"argument {flag[0]}: must be above 0" in done.stderr
+    from plato_lerobot.benchmark import cli
+
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["--output", str(tmp_path / "b"), *flag])
+    assert exit_.value.code == 2 and f"argument {flag[0]}: must be above 0" in capsys.readouterr().err
     assert not (tmp_path / "b").exists()
 
 
-def test_a_rerun_with_other_settings_refuses_and_redo_replaces_the_stage(smoke, tmp_path):
-    """A rerun kept 400-step stages under a 20-step label ('done before, kept') and relabelled results.json."""
+def smoke_copy(smoke, tmp_path) -> tuple[Path, list[str]]:
     out = tmp_path / "copy"
     shutil.copytree(smoke[0], out)
-    command = [*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--no-tsne"]
+    return out, [*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--no-tsne"]
+
+
+def test_a_rerun_with_other_settings_refuses_naming_each_difference(smoke, tmp_path):
+    """A rerun kept 400-step stages under a 20-step label ('done before, kept') and relabelled results.json."""
+    out, command = smoke_copy(smoke, tmp_path)
     before = (out / "runs" / "plato" / "seed0" / "train.done.json").read_text()
     for flag, difference in ((["--steps", "12"], "was made with steps 10 (this run: 12)"),
                              (["--episodes-per-task", "1"], "was made with episodes_per_task 2 (this run: 1)")):
@@ -306,6 +313,11 @@ def test_a_rerun_with_other_settings_refuses_and_redo_replaces_the_stage(smoke, 
         assert done.returncode == 2, done.stderr[-3000:]
         assert difference in done.stderr and "another --output" in done.stderr and "--redo" in done.stderr
     assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before, "nothing replaced"
+
+
+@pytest.mark.slow  # ~45 s: a retraining and its evaluation
+def test_redo_replaces_the_stages_made_with_other_settings(smoke, tmp_path):
+    out, command = smoke_copy(smoke, tmp_path)
     stdout = run([*command, "--methods", "play_gcbc", "--steps", "12", "--redo", "train"])
     assert "redone (--redo train)" in stdout
     trained = json.loads((out / "runs" / "play_gcbc" / "seed0" / "train.done.json").read_text())
@@ -355,6 +367,7 @@ def benchmarks_started():
         process.communicate()
 
 
+@pytest.mark.slow  # ~40 s: two benchmark start-ups
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc through psutil")
 def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tmp_path, benchmarks_started):
     out = tmp_path / "bench"

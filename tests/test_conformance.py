@@ -214,3 +214,16 @@ def test_every_world_has_a_train_config_per_method_that_lerobot_train_parses():
         for method in GC_METHODS:
             config = draccus.parse(TrainPipelineConfig, config_path=str(folder / f"{method}.json"), args=["--policy.device=cpu"])
             assert config.policy.type == method and config.steps > 0 and config.batch_size > 0
+
+
+def test_the_3d_worlds_train_every_play_method_with_the_input_clip():
+    """The 3D recipe: --policy.input_clip=10 for every play method (docs/training.md, 'KL spikes in 3D'),
+    so the comparison stays fair; Block2D keeps the released training until an ablation of its own shows a gain."""
+    from plato_lerobot.benchmark.presets import PLAY_METHODS
+
+    configs = Path(__file__).parents[1] / "configs"
+    for world in ("block3d_flat", "block3d_platforms", "mug3d_platforms", "playroom3d"):
+        for method in PLAY_METHODS:
+            assert json.loads((configs / world / f"{method}.json").read_text())["policy"]["input_clip"] == 10.0
+    for method in PLAY_METHODS:
+        assert "input_clip" not in json.loads((configs / "block2d" / f"{method}.json").read_text())["policy"]

@@ -79,9 +79,11 @@ def write_table(rows: list[dict], bench: Benchmark, method: str, name: str, flag
     tasks = world_tasks(bench.world)
     source = {r["source"] for r in rows if r.get("source")}
     lines = [f"## {METHOD_NAMES.get(method, method)}", "",
-             f"The benchmark's runs against the same runs trained with {' '.join(f'`{f}`' for f in flags)}: same play, "
-             f"budget and seeds, {rows[-1]['n_episodes']} `lerobot-eval` episodes per run. Success %."
-             + (f" Benchmark rows from `{source.pop()}`." if source else ""), "",
+             f"The benchmark's runs against the same runs trained with {' '.join(f'`{f}`' for f in flags)}: "
+             + ("same budget and seeds" if source else "same play, budget and seeds")
+             + f", {rows[-1]['n_episodes']} `lerobot-eval` episodes per run. Success %."
+             + (f" Benchmark rows from `{source.pop()}` (the same play only where the copy-baseline L1 agrees)."
+                if source else ""), "",
              "| run | seed | " + " | ".join(tasks) + " | avg | final L1 | largest logged KL |",
              "|---|---|" + "---|" * (len(tasks) + 3)]
     for row in rows:

@@ -125,6 +125,7 @@ def test_training_refuses_an_eval_world_other_than_the_datasets(play, tmp_path):
             check_training_env(meta, argv)
 
 
+@pytest.mark.slow  # ~12 s: a lerobot-train start-up (the check itself is tested above, in-process)
 def test_lerobot_train_in_another_worlds_env_stops_before_the_first_step(play, tmp_path):
     """3D play trained with configs/block2d/plato.json (env plato_block2d) trained to the end, then failed at the
     first evaluation; here Block2D play with a Block3D env, the same mismatch the other way round."""

@@ -98,6 +98,7 @@ def test_damaged_files_are_named_with_the_fix(checkpoints, tmp_path):
     assert done.returncode == 1 and "do not load it: 3 problem(s)" in done.stdout
 
 
+@pytest.mark.slow  # ~15 s: two plato-diagnose start-ups
 def test_plato_diagnose_names_another_worlds_checkpoint_or_dataset(checkpoints, block2d_play, tmp_path):
     """Another world's checkpoint or dataset ended in a raw tensor-shape error."""
     from plato_lerobot.envs.registry import WORLDS

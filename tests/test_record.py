@@ -664,6 +664,7 @@ def test_infinite_hours_and_too_many_workers(tmp_path, capsys):
     assert args.workers == expected and f"--workers 64 clamped to {expected}" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # ~15 s: records until the file-size limit, then resumes
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="ulimit -f")
 def test_a_full_disk_names_resume_and_keeps_the_closed_episodes(tmp_path):
     """A file-size limit (as a full disk) ended in a raw ``OSError [Errno 27]`` with no word of --resume."""

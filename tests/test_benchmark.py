@@ -92,6 +92,7 @@ def test_rerun_keeps_finished_runs(smoke):
     assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before
 
 
+@pytest.mark.slow  # ~35 s: a retraining and its evaluation (benchmarks/ablation.py)
 def test_ablation_retrains_with_the_flags_and_tables_both(smoke):
     """benchmarks/ablation.py: the benchmark's PLATO run against PLATO retrained with input_clip, same seed."""
     out, _ = smoke

@@ -42,9 +42,9 @@ class NonFiniteDataError(ValueError):
     """A numeric column of a dataset holds NaN or inf; the message names the frame and the fix."""
 
 
-def non_finite_message(root: Path | str, columns: dict[str, np.ndarray], episode_index: np.ndarray,
-                       frame_index: np.ndarray) -> str | None:
-    """One line naming the first non-finite frame of ``columns`` (rows = frames) and the fix, or None."""
+def non_finite_message(root: Path | str, columns: dict[str, np.ndarray], episode_index: np.ndarray) -> str | None:
+    """One line naming the first non-finite frame of ``columns`` (rows = frames in episode order; ``episode_index``
+    per row) and the fix, or None."""
     for key, values in columns.items():
         values = np.asarray(values)
         if not np.issubdtype(values.dtype, np.floating):
@@ -53,8 +53,9 @@ def non_finite_message(root: Path | str, columns: dict[str, np.ndarray], episode
         if len(bad):
             first = int(bad[0])
             episode = int(episode_index[first])
+            frame = first - int(np.flatnonzero(episode_index == episode_index[first])[0])
             return (f"dataset {root}: column {key!r} holds NaN or inf in {len(bad)} frame(s), the first in episode "
-                    f"{episode} at frame {int(frame_index[first])}; training on it would give a NaN model. Re-record "
+                    f"{episode} at frame {frame}; training on it would give a NaN model. Re-record "
                     f"that play, or drop the episodes with lerobot-edit-dataset --repo_id <id> --root {root} "
                     f'--operation.type delete_episodes --operation.episode_indices "[{episode}]" (then plato-segment again).')
     return None

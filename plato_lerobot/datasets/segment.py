@@ -487,8 +487,7 @@ def require_finite(dataset: LeRobotDataset, raw: RawPlay) -> None:
                if feature["dtype"].startswith(("float", "int", "uint")) and key != "index"]
     columns = {key: arrow_column(dataset, key) for key in numeric}
     episode = np.repeat(raw.episode_index, np.diff(raw.offsets))
-    frame = np.arange(len(episode)) - np.repeat(raw.offsets[:-1], np.diff(raw.offsets))
-    if problem := non_finite_message(dataset.root, columns, episode, frame):
+    if problem := non_finite_message(dataset.root, columns, episode):
         raise SegmentationError(problem)
 
 

@@ -111,12 +111,10 @@ class HindsightGoals:
         episode = table.column("episode_index").to_numpy()
         starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
         ends = np.r_[starts[1:], len(episode)] - 1
-        lengths = np.diff(np.r_[starts, len(episode)])
-        self.last = np.repeat(ends, lengths).astype(np.int64)
+        self.last = np.repeat(ends, np.diff(np.r_[starts, len(episode)])).astype(np.int64)
         columns = {key: table.column(key).combine_chunks() for key in (OBS_STATE, OBS_ENV_STATE, ACTION)}
         columns = {key: c.flatten().to_numpy().reshape(len(c), -1) for key, c in columns.items()}
-        frame_in_episode = np.arange(len(episode)) - np.repeat(starts, lengths)
-        if problem := non_finite_message(root, columns, episode, frame_in_episode):
+        if problem := non_finite_message(root, columns, episode):
             raise NonFiniteDataError(problem)  # LeRobot's loader would hand these frames to the model as they are
         objects = columns[OBS_ENV_STATE].astype(np.float32)
         step = NormalizerProcessorStep(features={OBS_GOAL: config.input_features[OBS_GOAL]},

@@ -97,9 +97,8 @@ class PlayFrames:
             action=_matrix(table, ACTION),
             ranges={key: table.column(key).to_numpy().astype(np.int64).reshape(-1) for key in RANGE_COLUMNS},
         )
-        frame_in_episode = np.arange(len(episode)) - np.repeat(starts, frames.episode_lengths)
         columns = {OBS_STATE: frames.state, OBS_ENV_STATE: frames.env_state, ACTION: frames.action}
-        if problem := non_finite_message(repo_id or root, columns, episode, frame_in_episode):
+        if problem := non_finite_message(repo_id or root, columns, episode):
             raise NonFiniteDataError(problem)  # before a step: a NaN frame makes the whole model NaN
         return frames
 

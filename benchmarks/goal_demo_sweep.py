@@ -23,15 +23,10 @@ import gymnasium as gym
 import numpy as np
 
 import plato_lerobot  # noqa: F401  (registers the gym ids)
+from do_nothing import do_nothing
 from plato_lerobot import features as F
 from plato_lerobot.envs.panda.geometry import euler_to_quat, quat_angle
 from plato_lerobot.envs.registry import world
-
-
-def hold_still(obs: dict) -> np.ndarray:
-    """The do-nothing policy of the Panda worlds: a waypoint at the end-effector's own pose."""
-    agent = obs[F.ENV_AGENT_POS]
-    return np.array([*agent[0:6], agent[12]], np.float32)
 
 
 def goal_outcome(start: np.ndarray, goal: np.ndarray) -> dict:
@@ -53,16 +48,6 @@ def replay_succeeds(env, seed: int) -> tuple[bool, int, dict]:
         if terminated or truncated:
             break
     return success, len(demo), outcome
-
-
-def idle_succeeds(env, seed: int) -> bool:
-    obs, _ = env.reset(seed=seed)
-    terminated = truncated = False
-    success = False
-    while not (terminated or truncated):
-        obs, _, terminated, truncated, info = env.step(hold_still(obs))
-        success |= bool(info[F.INFO_IS_SUCCESS])
-    return success
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -91,7 +76,7 @@ def main(argv: list[str] | None = None) -> None:
                 row = {"task": task, "seed": seed, "replay_success": success, "demo_length": length, **outcome}
                 if seed < args.idle_seeds:
                     idle = idle_envs.setdefault(task, gym.make(spec.gym_id, task=task, render_mode=None))
-                    row["idle_success"] = idle_succeeds(idle, seed)
+                    row["idle_success"] = do_nothing(idle, seed)["idle_success"]
                 row["seconds"] = round(time.perf_counter() - start, 2)
                 out.write(json.dumps(row) + "\n")
                 out.flush()

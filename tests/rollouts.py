@@ -7,7 +7,7 @@ import numpy as np
 from plato_lerobot import features as F
 
 
-def idle_succeeds(env, seed: int, hold_still, expected_goal: np.ndarray) -> bool:
+def idle_succeeds(env, seed: int, expected_goal: np.ndarray) -> bool:
     """Reset ``env`` to ``seed`` (checking it draws ``expected_goal``), do nothing until the episode ends.
 
     Doing nothing must never count as success: it shows a task's goal is not its start.
@@ -16,14 +16,8 @@ def idle_succeeds(env, seed: int, hold_still, expected_goal: np.ndarray) -> bool
     np.testing.assert_array_equal(obs[F.ENV_GOAL], expected_goal)
     terminated = truncated = False
     while not (terminated or truncated):
-        obs, _, terminated, truncated, info = env.step(hold_still(obs))
+        obs, _, terminated, truncated, info = env.step(env.unwrapped.still_action())
     return bool(info[F.INFO_IS_SUCCESS])
-
-
-def panda_hold_still(obs: dict) -> np.ndarray:
-    """The do-nothing policy of the Panda worlds: a waypoint at the end-effector's own pose and gripper."""
-    agent = obs[F.ENV_AGENT_POS]
-    return np.array([*agent[0:6], agent[12]], np.float32)
 
 
 def replay(env, demo) -> tuple[dict, dict]:

@@ -15,11 +15,6 @@ from plato_lerobot.play.demonstrator import ScriptedPlay
 from rollouts import idle_succeeds
 
 
-def hold_still(obs: dict) -> np.ndarray:
-    """The do-nothing policy: a waypoint at the ego's own position, tether off."""
-    return np.array([*obs[F.ENV_AGENT_POS][0:2], 0.0], np.float32)
-
-
 @pytest.mark.parametrize("task", [None, "tip"])
 def test_check_env(task):
     check_env(Block2DEnv(task=task), skip_render_check=False)
@@ -52,9 +47,27 @@ def test_goal_demo_replay_succeeds_and_doing_nothing_fails(task):
                 break
         replay_successes += bool(info[F.INFO_IS_SUCCESS])
         if seed < 15:  # doing nothing, from the very same start and goal
-            idle_successes += idle_succeeds(idle_env, seed, hold_still, env.goal)
+            idle_successes += idle_succeeds(idle_env, seed, env.goal)
     assert replay_successes >= 99
     assert idle_successes == 0
+
+
+def test_task_starts_wait_for_action():
+    """A task start never has the ego touching the block: push_left seed 1019 once started so, and the
+    block crept to its goal under the resting ego in 33 steps of doing nothing. Free play keeps such starts."""
+    free, task_env = Block2DEnv(), Block2DEnv(task="push_left")
+    free.reset(seed=1019)
+    assert free.in_contact()  # the released start, kept for play
+    task_env.reset(seed=1019)
+    assert not task_env.in_contact() and task_env._at_rest()
+    assert not idle_succeeds(Block2DEnv(task="push_left"), 1019, task_env.goal)
+    touching = 0
+    for seed in range(100_000, 100_060):
+        free.reset(seed=seed)
+        touching += free.in_contact()
+        task_env.reset(seed=seed)
+        assert not task_env.in_contact() and task_env._at_rest(), seed
+    assert touching >= 1  # play's draw on these seeds did touch
 
 
 def test_success_criteria_thresholds():
@@ -256,11 +269,11 @@ def test_physics_blowup_truncates_cleanly():
     env = Block2DEnv(task="push_left")
     obs, _ = env.reset(seed=0)
     env.block.position = (5_000.0, 5_000.0)  # a body escaped the box
-    obs, _, terminated, truncated, info = env.step(hold_still(obs))
+    obs, _, terminated, truncated, info = env.step(env.unwrapped.still_action())
     assert truncated and not terminated and info[F.INFO_BLOWUP] and not info[F.INFO_IS_SUCCESS]
     assert all(np.all(np.isfinite(v)) for v in obs.values())
     env.block.velocity = (np.nan, 0.0)
-    obs, _, _, truncated, info = env.step(hold_still(obs))
+    obs, _, _, truncated, info = env.step(env.unwrapped.still_action())
     assert truncated and info[F.INFO_BLOWUP] and all(np.all(np.isfinite(v)) for v in obs.values())
 
 

@@ -19,7 +19,7 @@ from plato_lerobot.envs.block3d_platforms import Block3DPlatformsEnv
 from plato_lerobot.envs.panda.objects import ObjectStart
 from plato_lerobot.envs.panda_tabletop import StartState
 from plato_lerobot.play.demonstrator import ScriptedPlay
-from rollouts import idle_succeeds, panda_hold_still as hold_still, replay
+from rollouts import idle_succeeds, replay
 
 WORLD_TASKS = [(Block3DFlatEnv, t) for t in Block3DFlatEnv.TASKS] + [(Block3DPlatformsEnv, t) for t in Block3DPlatformsEnv.TASKS]
 IDS = [f"{cls.WORLD_NAME}-{task}" for cls, task in WORLD_TASKS]
@@ -55,7 +55,7 @@ def check_replay(cls, task, seeds, idle_seeds):
         assert env.max_steps == len(demo) + base.EXTRA_EVAL_STEPS
         successes += bool(replay(env, demo)[1].get(F.INFO_IS_SUCCESS))
         if seed in idle_seeds:  # doing nothing, from the very same start and goal
-            idle_successes += idle_succeeds(idle_env, seed, hold_still, env.goal)
+            idle_successes += idle_succeeds(idle_env, seed, env.goal)
     env.close()
     idle_env.close()
     return successes, idle_successes
@@ -108,7 +108,7 @@ def test_waypoint_control_tracks_with_speed_cap():
     env = Block3DFlatEnv(render_mode=None)
     obs, _ = env.reset(seed=1)
     start = obs[F.ENV_AGENT_POS][0:3].copy()
-    target = hold_still(obs)
+    target = env.still_action()
     target[0:3] = start + np.array([0.15, -0.05, -0.1])
     target[5] += 0.5  # turn the gripper
     speeds = []
@@ -227,12 +227,12 @@ def test_physics_blowup_truncates_cleanly():
     env = Block3DFlatEnv(task="push_right", render_mode=None)
     obs, _ = env.reset(seed=0)
     env.bullet.resetBasePositionAndOrientation(env.box, [0.4, 0.9, 0.1], [0, 0, 0, 1])  # fell off the table
-    obs, _, terminated, truncated, info = env.step(hold_still(obs))
+    obs, _, terminated, truncated, info = env.step(env.unwrapped.still_action())
     assert truncated and not terminated and info[F.INFO_BLOWUP] and not info[F.INFO_IS_SUCCESS]
     assert all(np.all(np.isfinite(v)) for v in obs.values())
     env.reset(seed=0)
     env.object_state = lambda: np.full(15, np.nan, np.float32)  # NaN physics
-    obs, _, _, truncated, info = env.step(hold_still(obs))
+    obs, _, _, truncated, info = env.step(env.unwrapped.still_action())
     assert truncated and info[F.INFO_BLOWUP] and all(np.all(np.isfinite(v)) for v in obs.values())
     env.close()
 

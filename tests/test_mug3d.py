@@ -19,7 +19,7 @@ from plato_lerobot.envs.panda import objects
 from plato_lerobot.envs.panda.geometry import euler_to_quat, quat_angle
 from plato_lerobot.envs.panda.scene import PLATFORM_TOP_Z, TABLE_TOP_Z
 from plato_lerobot.play import mug3d_primitives as prims
-from rollouts import idle_succeeds, panda_hold_still as hold_still, replay
+from rollouts import idle_succeeds, replay
 
 
 def test_tasks_are_the_papers_columns_and_name_the_released_primitives():
@@ -104,7 +104,7 @@ def check_task(task: str, seeds, idle_seeds=()) -> None:
         _, info = replay(env, env.goal_demo)
         assert info[F.INFO_IS_SUCCESS], (task, seed)
         if seed in idle_seeds:
-            assert not idle_succeeds(idle_env, seed, hold_still, env.goal), (task, seed)
+            assert not idle_succeeds(idle_env, seed, env.goal), (task, seed)
     env.close()
     idle_env.close()
 
@@ -149,7 +149,7 @@ def test_bad_input_gets_clear_errors_and_blowups_truncate():
     with pytest.raises(ValueError, match="NaN"):
         env.step(np.array([0.4, 0.1, 0.5, np.pi, 0, np.nan, 0], np.float32))
     env.bullet.resetBasePositionAndOrientation(env.mug, [0.4, 0.9, 0.1], [0, 0, 0, 1])  # off the table
-    obs, _, terminated, truncated, info = env.step(hold_still(obs))
+    obs, _, terminated, truncated, info = env.step(env.unwrapped.still_action())
     assert truncated and not terminated and info[F.INFO_BLOWUP] and all(np.all(np.isfinite(v)) for v in obs.values())
     env.close()
 

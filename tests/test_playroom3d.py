@@ -19,7 +19,7 @@ from plato_lerobot.envs.panda import playroom as room
 from plato_lerobot.envs.playroom3d import TASKS, Playroom3DEnv
 from plato_lerobot.play import playroom3d_primitives as prims
 from plato_lerobot.play.block3d_primitives import Choice
-from rollouts import idle_succeeds, panda_hold_still as hold_still, replay
+from rollouts import idle_succeeds, replay
 
 SPEC = registry.world("playroom3d")
 
@@ -61,7 +61,7 @@ def drive_joints_past_their_ends(env) -> dict:
     for body, speed in ((env.drawer, -1.0), (env.cabinet, 3.0)):
         env.bullet.setJointMotorControl2(body, 0, 0, targetVelocity=speed, force=50.0)  # 0 = VELOCITY_CONTROL
     for _ in range(15):
-        obs, *_ = env.step(hold_still(obs))
+        obs, *_ = env.step(env.unwrapped.still_action())
     return obs
 
 
@@ -74,7 +74,7 @@ def test_joints_stop_at_their_limits_and_desk_contact_does_not_count(free_env):
     b, robot = free_env.bullet, free_env.robot.body
     for x in (0.30, 0.22, 0.26, 0.34):
         obs = drive_joints_past_their_ends(free_env)
-        target = hold_still(obs)
+        target = free_env.still_action()
         target[0:3] = (x, 0.0, room.DESK_TOP_Z - 0.01)
         for _ in range(40):
             obs, _, _, _, info = free_env.step(target)
@@ -162,7 +162,7 @@ def test_goal_demo_replay_succeeds(task):
     np.testing.assert_array_equal(obs[F.ENV_ENVIRONMENT_STATE], goal)  # the restore is exact
     assert any(contacts), "the robot touches the block, the drawer or the door"
     if task == "to_cabinet":
-        assert not idle_succeeds(env, 0, hold_still, goal)
+        assert not idle_succeeds(env, 0, goal)
     env.close()
 
 
@@ -174,13 +174,13 @@ def test_block_in_the_drawer_rides_along_until_touched(free_env):
         free_env.object.start_in = "free"
     assert room.block_in_drawer(obs[F.ENV_ENVIRONMENT_STATE][0:3], obs[F.ENV_ENVIRONMENT_STATE][room.DRAWER_Q])
     for _ in range(5):
-        obs, *_ = free_env.step(hold_still(obs))
+        obs, *_ = free_env.step(free_env.unwrapped.still_action())
     assert free_env.carrying, "glued after 20 substeps of drawer contact"
     b, before = free_env.bullet, obs[F.ENV_ENVIRONMENT_STATE].copy()
     speed = 0.3 if before[room.DRAWER_Q] < room.DRAWER_TRAVEL / 2 else -0.3  # toward the far end
     b.setJointMotorControl2(free_env.drawer, 0, 0, targetVelocity=speed, force=50.0)
     for _ in range(3):
-        obs, *_ = free_env.step(hold_still(obs))
+        obs, *_ = free_env.step(free_env.unwrapped.still_action())
     after = obs[F.ENV_ENVIRONMENT_STATE]
     travel = after[room.DRAWER_Q] - before[room.DRAWER_Q]  # +q moves the drawer toward -y
     assert abs(travel) > 0.05 and abs((before[1] - after[1]) - travel) < 0.003, "the block moved with the drawer"
@@ -197,7 +197,7 @@ def test_bad_input_and_blowup(free_env):
     with pytest.raises(ValueError, match="NaN"):
         free_env.step(np.array([np.nan] * 7, np.float32))
     free_env.bullet.resetBasePositionAndOrientation(free_env.box, [0.4, 0.9, 0.1], [0, 0, 0, 1])  # off the desk
-    obs, _, terminated, truncated, info = free_env.step(hold_still(obs))
+    obs, _, terminated, truncated, info = free_env.step(free_env.unwrapped.still_action())
     assert truncated and not terminated and info[F.INFO_BLOWUP]
     assert all(np.all(np.isfinite(v)) for v in obs.values())
 
@@ -247,7 +247,7 @@ def test_goal_demo_replay_50_seeds(task):
         env.reset(seed=seed)
         successes += bool(replay(env, env.goal_demo)[1].get(F.INFO_IS_SUCCESS))
         if seed < 5:
-            idle += idle_succeeds(idle_env, seed, hold_still, env.goal)
+            idle += idle_succeeds(idle_env, seed, env.goal)
     env.close()
     idle_env.close()
     assert successes >= 0.95 * 50 and idle == 0

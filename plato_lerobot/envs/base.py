@@ -5,9 +5,11 @@ the hooks below; everything else is here, written once (docs/adding_a_world.md):
 
 - ``_build_world(start)``: build the physics from a start and let it settle (deterministic);
 - ``_draw_start()``: draw a start from ``self.np_random``; ``_start_is_valid()``: keep it or redraw;
+- ``_at_rest()``: nothing in the scene moves (a task start must wait for the policy's first action);
 - ``agent_state()``, ``object_state()``: the robot and object state vectors;
 - ``in_contact()``: the raw interaction bit;
 - ``_apply_action(action)``: advance one env step toward a (checked) action;
+- ``still_action()``: the action that holds the robot where it is (doing nothing);
 - ``_outside(obs)``: the world-specific half of the blow-up test (the base checks NaN / inf);
 - ``position_error`` / ``angle_error``: what the success test compares with its tolerances;
 - ``_snapshot`` / ``_restore`` / ``_discard``: how goal generation puts the start back;
@@ -113,10 +115,16 @@ class PlayWorldEnv(gym.Env):
     def object_state(self) -> np.ndarray:
         raise NotImplementedError
 
+    def _at_rest(self) -> bool:
+        raise NotImplementedError
+
     def in_contact(self) -> bool:
         raise NotImplementedError
 
     def _apply_action(self, action: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def still_action(self) -> np.ndarray:
         raise NotImplementedError
 
     def _outside(self, obs: dict[str, np.ndarray]) -> bool:
@@ -162,6 +170,19 @@ class PlayWorldEnv(gym.Env):
             if self._start_is_valid():
                 return start
 
+    def _draw_task_start(self):
+        """A valid start that only an action can change: the robot touches no object and nothing moves.
+
+        Doing nothing must never solve a task. A start with the robot resting on the object, or with
+        the object still moving, can drift to the goal on its own: the released Block2D reset checked
+        only the block's tilt and the box, and 1-7 % of its starts had the ego touching the block.
+        Free play keeps the released starts (``_draw_valid_start``); only task episodes redraw.
+        """
+        while True:
+            start = self._draw_valid_start()
+            if not self.in_contact() and self._at_rest():
+                return start
+
     def is_success(self, object_state: np.ndarray, goal: np.ndarray) -> bool:
         """The task test: the world's position or angle error under its tolerance (or the task's own)."""
         if self.task_spec.criterion == "position":
@@ -200,7 +221,7 @@ class PlayWorldEnv(gym.Env):
         """Draw a start, make the goal with one scripted primitive, and restore the exact start."""
         primitives = self.primitive_library()
         for _ in range(self.GOAL_ATTEMPTS):
-            start = self._draw_valid_start()
+            start = self._draw_task_start()
             snapshot = self._snapshot(start)
             scene = primitives.Scene.from_obs(self._get_obs())
             choices = [c for c in primitives.feasible_choices(scene) if c.name in self.task_spec.primitive_names]

@@ -12,11 +12,11 @@ from plato_lerobot import features as F
 from plato_lerobot.envs.base import PlayWorldEnv, Task
 from plato_lerobot.envs.block2d_constants import *  # noqa: F403  (the world's constants, importable from here too)
 from plato_lerobot.envs.block2d_constants import (
-    ANGLE_TOLERANCE, BLOCK_COLLISION_TYPE, BLOCK_CORNER_RADIUS, BLOCK_FRICTION, BLOCK_MASS_RANGE, BLOCK_MAX_SPEED,
-    BLOCK_SIZE_RANGE, DAMPING, EGO_COLLISION_TYPE, EGO_FRICTION, EGO_SIZE, EXTRA_EVAL_STEPS, GOAL_ATTEMPTS,
-    GRAB_THRESHOLD, GRAVITY, KP, LEDGES, MAX_SPEED, MAX_START_ANGLE, POSITION_TOLERANCE, RECOIL_IMPULSE,
-    RELEASED_BLOCK_MASS, SETTLE_STEPS, START_CELLS, SUBSTEP, SUBSTEPS, TETHER_MAX_FORCE, TETHER_REACH, WALL_FRICTION,
-    WALL_RADIUS, WORLD_SIZE, box_corners, wrap_angle,
+    ANGLE_TOLERANCE, AT_REST_SPEED, AT_REST_SPIN, BLOCK_COLLISION_TYPE, BLOCK_CORNER_RADIUS, BLOCK_FRICTION,
+    BLOCK_MASS_RANGE, BLOCK_MAX_SPEED, BLOCK_SIZE_RANGE, DAMPING, EGO_COLLISION_TYPE, EGO_FRICTION, EGO_SIZE,
+    EXTRA_EVAL_STEPS, GOAL_ATTEMPTS, GRAB_THRESHOLD, GRAVITY, KP, LEDGES, MAX_SPEED, MAX_START_ANGLE,
+    POSITION_TOLERANCE, RECOIL_IMPULSE, RELEASED_BLOCK_MASS, SETTLE_STEPS, START_CELLS, SUBSTEP, SUBSTEPS,
+    TETHER_MAX_FORCE, TETHER_REACH, WALL_FRICTION, WALL_RADIUS, WORLD_SIZE, box_corners, wrap_angle,
 )
 from plato_lerobot.envs.registry import WORLDS
 
@@ -98,10 +98,11 @@ class Block2DEnv(PlayWorldEnv):
     Ego and block on two distinct cells of a 6x2 grid near the floor (ego on the higher one),
     block size uniform in [30, 60] x [30, 80] px, mass uniform in [5, 15] (``fixed_mass=True``:
     the released code's 10). The block settles for 3 s; starts with the block tilted by more
-    than 18 degrees or a body outside the box are redrawn. In task mode the world then runs
-    the task's scripted primitive once (no retreat) to make the goal, records its waypoint
-    actions as ``goal_demo``, and rebuilds the exact start state. Goals already met at the
-    start are redrawn, so doing nothing never succeeds.
+    than 18 degrees or a body outside the box are redrawn. In task mode starts with the ego
+    touching the block, or the block still moving, are redrawn too (the released code kept
+    them); the world then runs the task's scripted primitive once (no retreat) to make the goal,
+    records its waypoint actions as ``goal_demo``, and rebuilds the exact start state. Goals
+    already met at the start are redrawn, so doing nothing never succeeds.
 
     ## Episode Termination
     Task mode: terminated on success, truncated after ``len(goal_demo) + 50`` steps. Always:
@@ -201,6 +202,10 @@ class Block2DEnv(PlayWorldEnv):
         """The settled block is upright enough and everything is inside."""
         return abs(self.block.angle) <= MAX_START_ANGLE and not self._escaped()
 
+    def _at_rest(self) -> bool:
+        """The block has stopped (the kinematic ego only moves when commanded)."""
+        return self.block.velocity.length < AT_REST_SPEED and abs(self.block.angular_velocity) < AT_REST_SPIN
+
     # --- Stepping --------------------------------------------------------------------------
     def _simulate(self, velocity: np.ndarray) -> None:
         """Advance one env step (25 substeps) with the ego commanded at ``velocity``.
@@ -274,6 +279,10 @@ class Block2DEnv(PlayWorldEnv):
         return ACTION_NAMES if self.control == "waypoint" else VELOCITY_ACTION_NAMES
 
     # --- Observation, contact, success -----------------------------------------------------
+    def still_action(self) -> np.ndarray:
+        """Doing nothing: a waypoint at the ego's own position, tether off."""
+        return np.array([*self.ego.position, 0.0], np.float32)
+
     def agent_state(self) -> np.ndarray:
         p, v = self.ego.position, self.ego.velocity
         return np.array([p.x, p.y, v.x, v.y, float(self.tether is not None)], np.float32)

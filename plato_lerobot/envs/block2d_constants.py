@@ -28,6 +28,8 @@ RELEASED_BLOCK_MASS = 10.0
 BLOCK_MAX_SPEED = 100.0  # px/s, the released code clips dynamic bodies every physics update
 SETTLE_STEPS = 30  # env steps of settling at reset
 MAX_START_ANGLE = np.pi / 10
+AT_REST_SPEED = 1.0  # px/s: a settled block reads 0 (task starts above it are redrawn)
+AT_REST_SPIN = 0.01  # rad/s
 # Start cells: 6 x 2 grid of 50 px cells near the bottom, centre = cell * 50 + (20, 40).
 START_CELLS = [(i, j) for i in range(6) for j in range(2)]
 # Control (docs/reference.md, 'Waypoint actions and the P-law').

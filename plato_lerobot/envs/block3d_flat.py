@@ -52,7 +52,7 @@ class Block3DFlatEnv(PandaTabletopEnv):
     the released 0.1 kg), yaw in [-45, 45] degrees, position uniform in the central 70 % of the
     surface; the gripper starts 0.35 m above a random point of the same area, pointing down
     (``randomize_robot_start=False``: rest pose). The scene settles; tilted or touching starts are
-    redrawn. In task mode the world runs the task's scripted primitive once (no retreat), stores its
+    redrawn, and in task mode so are starts where anything still moves. In task mode the world runs the task's scripted primitive once (no retreat), stores its
     waypoints as ``goal_demo`` and restores the exact start (pybullet ``saveState``/``restoreState``).
     Goals already met at the start are redrawn, so doing nothing never succeeds.
 

@@ -61,7 +61,7 @@ class Mug3DPlatformsEnv(PandaTabletopEnv):
     released 0.1 kg), friction 1.0, yaw uniform in ``yaw_range``, position uniform in the central 45 %
     of the surface; the gripper starts 0.35 m above a random point of that area, pointing down
     (``randomize_robot_start=False``: rest pose). The scene settles; tilted or touching starts are
-    redrawn. In task mode the world runs the task's scripted primitive once (no retreat), stores
+    redrawn, and in task mode so are starts where anything still moves. In task mode the world runs the task's scripted primitive once (no retreat), stores
     its waypoints as ``goal_demo`` and restores the exact start (pybullet ``saveState``/``restoreState``);
     goals already met at the start are redrawn, so doing nothing never succeeds.
 

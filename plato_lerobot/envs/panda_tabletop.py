@@ -53,6 +53,8 @@ POSITION_TOLERANCE = 0.025
 ANGLE_TOLERANCE = np.deg2rad(15.0)
 EXTRA_EVAL_STEPS = 50
 GOAL_ATTEMPTS = 100
+AT_REST_SPEED = 0.005  # m/s, object and end-effector: a settled scene reads < 1e-4 (task starts above it are redrawn)
+AT_REST_SPIN = 0.05  # rad/s, object
 
 _SPEC = WORLDS["block3d_flat"]  # both block worlds have the same robot, object and action layout
 AGENT_POS_NAMES = list(_SPEC.agent_pos_names)
@@ -221,6 +223,12 @@ class PandaTabletopEnv(PlayWorldEnv):
         """The settled object is upright, at rest on the surface, and the robot does not touch it."""
         return self.object.is_settled(self.object_state()) and not self.in_contact() and not self._escaped()
 
+    def _at_rest(self) -> bool:
+        """The object and the end-effector have stopped (an articulated scene's joints: its ``is_settled``)."""
+        obj, agent = self.object_state(), self.agent_state()
+        return bool(np.linalg.norm(obj[3:6]) < AT_REST_SPEED and np.linalg.norm(obj[9:12]) < AT_REST_SPIN
+                    and np.linalg.norm(agent[6:9]) < AT_REST_SPEED)
+
     # --- Control -----------------------------------------------------------------------------
     def _control(self, target_pos: np.ndarray, target_quat: np.ndarray, gripper: float) -> None:
         """One 50 Hz OSC torque update (``PandaRobot.control``)."""
@@ -239,6 +247,11 @@ class PandaTabletopEnv(PlayWorldEnv):
 
     def _apply_action(self, action: np.ndarray) -> None:
         self._simulate(*self.setpoint(np.asarray(action, np.float64)))
+
+    def still_action(self) -> np.ndarray:
+        """Doing nothing: a waypoint at the end-effector's own pose and gripper opening."""
+        agent = self.agent_state()
+        return np.array([*agent[0:6], agent[12]], np.float32)
 
     # --- Observation, contact, success ----------------------------------------------------
     def gripper_pos(self) -> float:

@@ -86,8 +86,8 @@ class Playroom3DEnv(PandaTabletopEnv):
     from_drawer / from_cabinet it starts inside the drawer / cabinet instead. The drawer and the
     cabinet each start fully open or fully closed with probability 0.5. The gripper starts 0.35 m
     above a random point of the start box, pointing down (``randomize_robot_start=False``: rest
-    pose). Starts that do not settle (block tilted, not resting, touched) are redrawn. In task mode
-    the world runs the task's scripted primitive once (no retreat; redrawing starts where it is not
+    pose). Starts that do not settle (block tilted, not resting, touched) are redrawn, and in task
+    mode so are starts where anything still moves. In task mode the world runs the task's scripted primitive once (no retreat; redrawing starts where it is not
     feasible, e.g. to_drawer with the drawer closed), stores its waypoints as ``goal_demo`` and
     restores the exact start (pybullet ``saveState``/``restoreState``). Goals already met at the
     start are redrawn, so doing nothing never succeeds.

@@ -1,0 +1,108 @@
+"""Doing nothing must solve no task: the do-nothing policy over many evaluation resets of every task.
+
+For every task and seed, ``reset(seed)`` makes the task's goal and restores its start; the world's
+``still_action()`` (hold the robot where it is) is then sent until the episode ends, and success at
+any step is recorded, exactly as ``lerobot-eval`` counts it. Alongside, the start itself is judged:
+did the robot touch the object, did anything still move. A task that doing nothing can solve
+inflates every method's success; the task reset (``PlayWorldEnv._draw_task_start``) redraws such
+starts, and this script measures that it holds.
+
+Each row is appended to ``--out`` (JSON lines) as it is measured, so an interrupted run keeps what
+it did and a rerun skips it. ``--jobs`` runs tasks in parallel processes.
+
+    python benchmarks/do_nothing.py --world block2d --seeds 1000 --out /tmp/do_nothing_block2d.jsonl --jobs 2
+    python benchmarks/do_nothing.py --summarise /tmp/do_nothing_*.jsonl     # the markdown table
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import gymnasium as gym
+from tqdm import tqdm
+
+import plato_lerobot  # noqa: F401  (registers the gym ids)
+from plato_lerobot import features as F
+from plato_lerobot.envs.registry import WORLDS, world
+
+FIRST_EVAL_SEED = 100_000  # plato-benchmark evaluates training seed k on seeds 100000 + k onwards
+
+
+def do_nothing(env, seed: int) -> dict:
+    """Reset ``env`` to ``seed``, judge the start, and do nothing until the episode ends."""
+    env.reset(seed=seed)
+    row = {"start_in_contact": env.unwrapped.in_contact(), "start_at_rest": env.unwrapped._at_rest()}
+    terminated = truncated = False
+    success = False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(env.unwrapped.still_action())
+        success |= bool(info[F.INFO_IS_SUCCESS])
+    return {**row, "idle_success": success}
+
+
+def measure(world_name: str, task: str, seeds: list[int], out: Path) -> None:
+    """One task's seeds, each row appended to ``out`` as soon as it is measured."""
+    env = gym.make(world(world_name).gym_id, task=task, render_mode=None)
+    with out.open("a") as handle:
+        for seed in tqdm(seeds, desc=f"{world_name} {task}", leave=False):
+            started = time.perf_counter()
+            row = {"world": world_name, "task": task, "seed": seed, **do_nothing(env, seed),
+                   "seconds": round(time.perf_counter() - started, 3)}
+            handle.write(json.dumps(row) + "\n")
+            handle.flush()
+    env.close()
+
+
+def gather(out: Path) -> set[tuple[str, str, int]]:
+    """Append the per-task part files (of this run or an interrupted one) to ``out``; what it holds."""
+    with out.open("a") as handle:
+        for part in sorted(out.parent.glob(f"{out.stem}.*.part")):
+            handle.write(part.read_text())
+            part.unlink()
+    return {(r["world"], r["task"], r["seed"]) for r in map(json.loads, out.read_text().splitlines()) if r}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--world", required=True, choices=sorted(WORLDS))
+    parser.add_argument("--seeds", type=int, default=1000, help="seeds per task")
+    parser.add_argument("--first-seed", type=int, default=FIRST_EVAL_SEED)
+    parser.add_argument("--tasks", nargs="+", help="default: all of the world's tasks")
+    parser.add_argument("--jobs", type=int, default=1, help="tasks measured in parallel processes")
+    parser.add_argument("--out", type=Path, required=True, help="JSON lines, appended; a rerun skips what is there")
+    args = parser.parse_args(argv)
+    tasks = args.tasks or list(world(args.world).tasks())
+    done = gather(args.out)
+    work = {task: [s for s in range(args.first_seed, args.first_seed + args.seeds) if (args.world, task, s) not in done]
+            for task in tasks}
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:  # one part file per task: no interleaved lines
+        futures = [pool.submit(measure, args.world, task, seeds, args.out.with_name(f"{args.out.stem}.{task}.part"))
+                   for task, seeds in work.items() if seeds]
+        for future in futures:
+            future.result()
+    gather(args.out)
+    summarise(args.out)
+
+
+def summarise(*paths: Path) -> None:
+    """The per-task markdown table of one or more result files."""
+    rows = [json.loads(line) for path in paths for line in path.read_text().splitlines() if line]
+    print("| world | task | seeds | do-nothing successes | starts touching | starts moving | s per episode |")
+    print("|---|---|---|---|---|---|---|")
+    for key in dict.fromkeys((r["world"], r["task"]) for r in rows):
+        mine = [r for r in rows if (r["world"], r["task"]) == key]
+        count = lambda field, value=True: sum(r[field] is value for r in mine)  # noqa: E731
+        print(f"| {key[0]} | {key[1]} | {len(mine)} | {count('idle_success')} | {count('start_in_contact')} | "
+              f"{count('start_at_rest', False)} | {sum(r['seconds'] for r in mine) / len(mine):.2f} |")
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["--summarise"]:
+        summarise(*map(Path, sys.argv[2:]))
+    else:
+        main()

@@ -20,8 +20,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetad
 
 from plato_lerobot import features as F
 from plato_lerobot.datasets import record
-from plato_lerobot.datasets.lock import DatasetLocked, lock_path
-from plato_lerobot.datasets.recording_settings import RecordingSettingsError
+from plato_lerobot.datasets.lock import lock_path
 from plato_lerobot.datasets.writer import ImagelessEpisodeWriter, episode_writer
 
 
@@ -106,7 +105,7 @@ def test_interrupted_recording_keeps_finished_episodes_and_resumes(tmp_path):
     assert 1 <= kept < 100000
     assert len(dataset) == dataset.meta.total_frames and dataset[len(dataset) - 1][F.OBS_STATE].shape == (5,)
 
-    with pytest.raises(FileExistsError, match="--resume"):
+    with pytest.raises(SystemExit, match="^plato-record: error: .*already holds a dataset. Pass --resume"):
         record.main(["--world", "block2d", "--episodes", str(kept + 2), "--root", str(root), "--repo-id", "local/play"])
     record.main(["--world", "block2d", "--episodes", str(kept + 2), "--root", str(root), "--repo-id", "local/play", "--resume"])
     resumed = load(root)
@@ -357,7 +356,7 @@ def test_episode_ids_survive_lerobots_merge_and_resume_records_only_the_missing_
 
 def resume_refusal(root: Path, *extra: str) -> str:
     before = json.loads((root / "meta" / "info.json").read_text())["total_episodes"]
-    with pytest.raises(record.episode_ids.EpisodeIdsError) as error:
+    with pytest.raises(SystemExit, match="^plato-record: error: ") as error:
         record.main(["--world", "block2d", "--episodes", "6", "--root", str(root), "--repo-id", "local/play",
                      "--resume", *extra])
     assert json.loads((root / "meta" / "info.json").read_text())["total_episodes"] == before, "nothing recorded"
@@ -487,9 +486,16 @@ def test_bad_arguments_get_clear_errors(tmp_path, monkeypatch):
         record.parse_args(["--world", "block9d", "--root", str(tmp_path), "--repo-id", "local/x"])
     (tmp_path / "junk").mkdir()
     (tmp_path / "junk" / "notes.txt").write_text("mine")
-    with pytest.raises(FileExistsError, match="not a LeRobotDataset"):
+    with pytest.raises(SystemExit, match="not a LeRobotDataset"):
         record.main(["--world", "block2d", "--episodes", "1", "--root", str(tmp_path / "junk"), "--repo-id", "local/x"])
     assert (tmp_path / "junk" / "notes.txt").read_text() == "mine"
+    # The command itself: one line naming the cause and the fix, no traceback.
+    result = subprocess.run([sys.executable, "-m", "plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "1",
+                             "--root", str(tmp_path / "junk"), "--repo-id", "local/x"], capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
+    assert result.stderr.strip().splitlines()[-1].startswith("plato-record: error: "), result.stderr
+    assert "choose an empty or new --root" in result.stderr
 
 
 def test_push_to_hub_without_token_fails_before_recording(tmp_path, monkeypatch):
@@ -497,7 +503,7 @@ def test_push_to_hub_without_token_fails_before_recording(tmp_path, monkeypatch)
     monkeypatch.setenv("HF_HOME", str(tmp_path / "hf_home"))  # no stored token
     monkeypatch.delenv("HF_TOKEN", raising=False)
     root = tmp_path / "play"
-    with pytest.raises(RuntimeError, match="hf auth login"):
+    with pytest.raises(SystemExit, match="^plato-record: error: .*hf auth login"):
         record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "me/play", "--push-to-hub"])
     assert not root.exists(), "nothing should be recorded when the push cannot happen"
 
@@ -609,7 +615,7 @@ def test_a_second_writer_is_refused_while_a_recording_runs_and_loses_nothing(tmp
     root = tmp_path / "play"
     process = start_recording(root, "--episodes", "12", "--close-every", "1")
     wait_for(data_file(root, 0), process)
-    with pytest.raises(DatasetLocked, match=rf"PID {process.pid}\b.*Ctrl-C keeps") as refused:
+    with pytest.raises(SystemExit, match=rf"^plato-record: error: .*PID {process.pid}\b.*Ctrl-C keeps") as refused:
         record.main(["--world", "block2d", "--episodes", "12", "--root", str(root), "--repo-id", "local/play", "--resume"])
     assert str(root) in str(refused.value)
     output, _ = process.communicate(timeout=300)
@@ -632,7 +638,7 @@ def test_resume_with_other_recording_settings_is_refused(tmp_path, other, flag):
     root = tmp_path / "play"
     record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "local/play"])
     assert json.loads((root / "meta" / "plato_recording.json").read_text())["action_labels"] == "phase"
-    with pytest.raises(RecordingSettingsError, match="other settings") as refused:
+    with pytest.raises(SystemExit, match="other settings") as refused:
         record.main(["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play", "--resume",
                      *other])
     assert flag in str(refused.value) and "new --root" in str(refused.value)

@@ -11,12 +11,16 @@ from huggingface_hub.utils import HFValidationError, validate_repo_id
 from plato_lerobot.datasets.cards import card_kwargs, write_card
 
 
+class HubUnreachable(RuntimeError):
+    """``--push-to-hub`` was asked for, but the push could not authenticate or reach the Hub."""
+
+
 def require_hub_token() -> None:
     """Fail before any work is done if a push could not authenticate or reach the Hub."""
     if os.environ.get("HF_HUB_OFFLINE", "0").lower() in ("1", "true", "yes"):
-        raise RuntimeError("--push-to-hub needs the Hub, but HF_HUB_OFFLINE is set. Unset it (export HF_HUB_OFFLINE=0).")
+        raise HubUnreachable("--push-to-hub needs the Hub, but HF_HUB_OFFLINE is set. Unset it (export HF_HUB_OFFLINE=0).")
     if get_token() is None:
-        raise RuntimeError(
+        raise HubUnreachable(
             "--push-to-hub needs a Hugging Face token with write access: run `hf auth login` "
             "(or set HF_TOKEN), then rerun. Nothing was pushed."
         )

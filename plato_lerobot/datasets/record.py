@@ -46,11 +46,15 @@ from plato_lerobot import features as F
 from plato_lerobot.datasets import episode_ids
 from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
+from plato_lerobot.datasets.hub import HubUnreachable, require_hub_token
 from plato_lerobot.datasets.hub import repo_id as hub_repo_id
-from plato_lerobot.datasets.lock import writer_lock
-from plato_lerobot.datasets.recording_settings import check_resume, read_settings, recording_settings, write_settings
+from plato_lerobot.datasets.lock import DatasetLocked, writer_lock
+from plato_lerobot.datasets.recording_settings import (
+    RecordingSettingsError, check_resume, read_settings, recording_settings, write_settings,
+)
 from plato_lerobot.envs import WORLDS
 from plato_lerobot.lifetime import follow_parent_from_env, stop_with_parent
+from plato_lerobot.play.keyboard_player import NoDisplayError, require_display
 
 VIDEO_KEY = "observation.image"
 VIDEO_SIZE = 96  # px of --video frames
@@ -201,7 +205,8 @@ def open_dataset(repo_id: str, root: Path, world: str, env: gym.Env, video: bool
         expected = dataset_features(env, video)
         for key, feature in expected.items():
             if key not in dataset.features or tuple(dataset.features[key]["shape"]) != tuple(feature["shape"]):
-                raise ValueError(f"Cannot resume {root}: its feature {key!r} does not match this world's {feature}.")
+                raise RecordingSettingsError(f"Cannot resume {root}: its feature {key!r} does not match this world's "
+                                             f"{feature}. Record into a new --root.")
         return dataset
     if root.exists() and any(root.iterdir()):
         raise FileExistsError(f"{root} exists and is not a LeRobotDataset; choose an empty or new --root.")
@@ -754,13 +759,22 @@ def main(argv: list[str] | None = None) -> None:
     quiet_missing_ffmpeg()  # LeRobot's ~100-line torchcodec warning per dataset opened, when FFmpeg is missing
     if args.video:
         note_missing_ffmpeg("plato-record")  # one line instead
-    if args.push_to_hub:
-        from plato_lerobot.datasets.hub import require_hub_token
+    try:
+        record_checked(args)
+    except USER_ERRORS as error:  # the cause and its fix, in one line: no traceback
+        raise SystemExit(f"plato-record: error: {error}") from None
 
+
+# What a user can cause and fix (their messages name the fix); anything else is a bug and keeps its traceback.
+USER_ERRORS = (FileExistsError, episode_ids.EpisodeIdsError, RecordingSettingsError, DatasetLocked, HubUnreachable,
+               NoDisplayError)
+
+
+def record_checked(args: argparse.Namespace) -> None:
+    """Check what can be checked before any work, then record holding the root's writer lock."""
+    if args.push_to_hub:
         require_hub_token()  # before recording, not after an hour of it
     if args.source == "keyboard":
-        from plato_lerobot.play.keyboard import require_display
-
         require_display()  # before the dataset is created, not after 2,000 idle frames
     frame_budget = None if args.hours is None else int(args.hours * 3600 * F.FPS)
     with writer_lock(args.root, "rerun with --resume"):  # one writer per root: a second one refuses, naming the PID

@@ -53,7 +53,7 @@ from tqdm import tqdm
 
 from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
-from plato_lerobot.datasets.hub import push_dataset, require_hub_token
+from plato_lerobot.datasets.hub import HubUnreachable, push_dataset, require_hub_token
 from plato_lerobot.datasets.hub import repo_id as hub_repo_id
 from plato_lerobot.datasets.integrity import non_finite_message, readable_problem
 from plato_lerobot.datasets.lock import DatasetLocked, ensure_not_being_written, writer_lock
@@ -945,14 +945,14 @@ def main(argv: list[str] | None = None) -> None:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
     quiet_missing_ffmpeg()  # LeRobot's ~100-line torchcodec warning per dataset opened, when FFmpeg is missing
     input_repo_id, output_repo_id, output = resolve_paths(args, parser)
-    if args.push_to_hub:
-        require_hub_token()  # before the work, not after it
     input_root = args.input if args.input is not None else HF_LEROBOT_HOME / input_repo_id
     try:
+        if args.push_to_hub:
+            require_hub_token()  # before the work, not after it
         ensure_not_being_written(input_root, "segment it")  # a recording in progress is not a dataset yet
         with writer_lock(output, "rerun plato-segment"):  # one writer per root, as plato-record
             run(args, input_repo_id, output_repo_id, output)
-    except (SegmentationError, DatasetLocked) as error:
+    except (SegmentationError, DatasetLocked, HubUnreachable) as error:
         parser.exit(2, f"plato-segment: error: {error}\n")
 
 

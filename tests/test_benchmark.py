@@ -59,7 +59,7 @@ def test_smoke_preset_end_to_end(smoke):
         assert row["final_l1_mean"] > 0 and 0.0 < row["data_fraction_mean"] < 1.0
         diagnosed = row["diagnose"]  # plato-diagnose ran on every run: 1 episode per task in smoke
         assert diagnosed["seeds"] == [0] and 0.0 <= diagnosed["prior_success"] <= 100.0
-        assert diagnosed["demo_speed"] > 10.0 and diagnosed["ego_speed"] >= 0.0
+        assert diagnosed["demo_speed"] > 10.0 and diagnosed["robot_speed"] >= 0.0 and diagnosed["unit"] == "px"
         assert (diagnosed["posterior_success"] is None) == (row["method"] == "play_gcbc")  # GCBC has no latent
         for task in TASKS:
             cell = row["tasks"][task]
@@ -135,21 +135,40 @@ def test_diagnose_reports_prior_and_posterior_rollouts(smoke, tmp_path):
     assert list(report["tasks"]) == ["push_left", "lift"] and report["copy_baseline_l1"] > 0
     fit = report["fit_by_frame_kind"]
     assert {"start at rest", "in contact"} <= set(fit)
-    assert fit["start at rest"]["stay_error_px"] > 5.0  # a stage that starts at rest goes somewhere
-    assert all(row["frames"] > 0 and row["policy_error_px"] >= 0.0 for row in fit.values())
+    assert report["world"] == "block2d" and report["distance_unit"] == "px"
+    assert fit["start at rest"]["stay_error"] > 5.0  # a stage that starts at rest goes somewhere
+    assert all(row["frames"] > 0 and row["policy_error"] >= 0.0 for row in fit.values())
     for row in report["tasks"].values():
         assert row["demo_speed"] > 10.0  # goal demos move
         for source in ("prior", "posterior"):
             assert 0.0 <= row[source]["success"] <= 1.0 and row[source]["speed"] >= 0.0
-            assert row[source]["demo_first_waypoint_from_ego"] > 5.0  # a reach target, not the ego itself
+            assert row[source]["demo_first_waypoint_from_robot"] > 5.0  # a reach target, not the ego itself
+
+
+def test_diagnose_finds_the_robot_in_every_world():
+    """plato-diagnose reads where each world keeps the robot's position and speed from its registry names."""
+    from plato_lerobot.benchmark.diagnostics import RobotAxes, frame_kinds
+    from plato_lerobot.envs.registry import WORLDS
+
+    ego = RobotAxes.of(WORLDS["block2d"])
+    assert (ego.position, ego.velocity, ego.target, ego.unit) == ([0, 1], [2, 3], [0, 1], "px")
+    for name in ("block3d_flat", "block3d_platforms", "mug3d_platforms", "playroom3d"):
+        hand = RobotAxes.of(WORLDS[name])
+        assert (hand.position, hand.velocity, hand.target, hand.unit) == ([0, 1, 2], [6, 7, 8], [0, 1, 2], "mm"), name
+    # An end-effector at 1 mm/s rests, at 50 mm/s it moves; the first frame starts a stage; contact wins.
+    state, action = np.zeros((4, 15), np.float32), np.zeros((4, 7), np.float32)
+    state[:, 6] = [0.0, 0.001, 0.05, 0.05]
+    kinds = frame_kinds(hand, state, action, np.array([False, False, False, True]), np.array([0, 4]))
+    assert kinds.tolist() == [0, 1, 3, 2]
+    assert hand.distance(np.array([0.0, 0.0, 0.0]), np.array([0.003, 0.004, 0.0])) == pytest.approx(5.0)  # mm
 
 
 def test_diagnose_refuses_bad_input_with_the_fix(smoke):
     out, _ = smoke
-    done = subprocess.run([sys.executable, "-m", "plato_lerobot.benchmark.diagnostics", "--checkpoint", str(out),
-                           "--tasks", "push_up"], capture_output=True, text=True)
-    assert done.returncode == 2 and "push_up" in done.stderr
     checkpoint = out / "runs" / "plato" / "seed0" / "train" / "checkpoints" / "last" / "pretrained_model"
+    done = subprocess.run([sys.executable, "-m", "plato_lerobot.benchmark.diagnostics", "--checkpoint", str(checkpoint),
+                           "--tasks", "push_up"], capture_output=True, text=True)
+    assert done.returncode == 2 and "unknown Block2D tasks ['push_up']" in done.stderr, done.stderr
     for args, message in (([str(out)], "no config.json"),
                           ([str(checkpoint), "--dataset", str(out / "data" / "play")], "not segmented")):
         done = subprocess.run([sys.executable, "-m", "plato_lerobot.benchmark.diagnostics", "--checkpoint", *args],
@@ -222,6 +241,7 @@ def test_3d_cpu_preset_evaluates_fewer_episodes_and_flags_override_it():
     flagged = resolve_preset(parser.parse_args(["--world", "block3d_flat", "--preset", "cpu", "--output", "o",
                                                 "--episodes-per-task", "20"]))
     assert (block2d.episodes_per_task, flat.episodes_per_task, flagged.episodes_per_task) == (20, 10, 20)
+    assert (block2d.diagnose_episodes, flat.diagnose_episodes) == (10, 3)
     assert flat.steps == block2d.steps and flat.windows_per_frame == block2d.windows_per_frame
 
 
@@ -253,7 +273,8 @@ def test_block3d_flat_smoke_benchmark(tmp_path):
     results = json.loads((out / "results.json").read_text())
     assert results["tasks"] == ["push_forward", "push_left", "push_backward", "push_right", "rotate_pos", "rotate_neg"]
     for row in results["methods"]:
-        assert row["diagnose"] is None  # plato-diagnose knows Block2D only
+        diagnosed = row["diagnose"]  # plato-diagnose in 3D: 1 episode per task in smoke, distances in mm
+        assert diagnosed["unit"] == "mm" and diagnosed["demo_speed"] > 10.0 and diagnosed["robot_speed"] >= 0.0
         assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])
 
 

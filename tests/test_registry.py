@@ -47,8 +47,7 @@ def test_everything_reads_the_registry():
     assert set(presets.WORLDS) <= set(registry.WORLDS)
     for name, entry in presets.WORLDS.items():
         spec = registry.WORLDS[name]
-        assert entry == {"env_type": spec.env_type, "module": spec.benchmark_tasks, "configs": spec.configs,
-                         "diagnostics": spec.diagnostics}
+        assert entry == {"env_type": spec.env_type, "module": spec.benchmark_tasks, "configs": spec.configs}
     assert keyboard.make_keyboard_player.__doc__
 
 

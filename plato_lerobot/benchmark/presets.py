@@ -4,8 +4,8 @@ Measured on the shared 2-core development machine (OMP_NUM_THREADS=1): see the i
 for the wall times of ``smoke`` and ``demo``. ``cpu`` (3 methods x 3 seeds, 3,000 steps x 16
 frames x 8 windows at lr 3e-3, chosen from the learning curve
 docs/results/block2d_cpu_learning_curve.png) took 31.7 minutes with ``--jobs 2`` on 2 cores
-(docs/results/block2d_cpu.md); in the 3D worlds it evaluates 10 episodes per task and seed
-(WORLD_BUDGETS; Block3D-Flat, 2 seeds: 1 h 43 min, docs/results/block3d_flat_cpu.md); ``paper``
+(docs/results/block2d_cpu.md); in the 3D worlds it evaluates 10 episodes per task and seed and
+diagnoses 3 (WORLD_BUDGETS; Block3D-Flat, 2 seeds: 1 h 43 min, docs/results/block3d_flat_cpu.md); ``paper``
 is the paper's scale (15 h of scripted play, the configs' batch 1024 x 100k steps) for a GPU.
 """
 
@@ -55,7 +55,7 @@ class Preset:
     num_workers: int = 0
     log_freq: int = 50
     tsne_points: int = 300
-    diagnose_episodes: int = 0  # plato-diagnose episodes per task and run (prior vs posterior z, ego speed); 0: none
+    diagnose_episodes: int = 0  # plato-diagnose episodes per task and run (prior vs posterior z, robot speed); 0: none
     description: str = ""
 
     def steps_for(self, method: str) -> int | None:
@@ -95,7 +95,7 @@ PRESETS: dict[str, Preset] = {
 # evaluates 10 episodes per task and seed (30 per task and method over the 3 seeds) to fit 2 hours
 # of 2 cores; training keeps Block2D's 3,000 x 16 x 8 windows at lr 3e-3.
 WORLD_BUDGETS: dict[tuple[str, str], dict] = {
-    ("cpu", world): {"episodes_per_task": 10,
+    ("cpu", world): {"episodes_per_task": 10, "diagnose_episodes": 3,
                      "description": "3 methods x 3 seeds, 10 episodes per task and seed, sized for 2 h on 2 cores "
                                     "with --jobs 2; resumable, run it in the background"}
     for world in ("block3d_flat", "block3d_platforms", "mug3d_platforms", "playroom3d")
@@ -186,11 +186,10 @@ PAPER: dict[str, dict] = {
 
 # The worlds the benchmark runs: every registered world.
 BENCHMARK_WORLDS = tuple(REGISTRY)
-# world -> (LeRobot env type, world module with TASKS, configs folder, whether plato-diagnose knows it),
-# read from the world registry (plato_lerobot/envs/registry.py)
+# world -> (LeRobot env type, world module with TASKS, configs folder), read from the world registry
+# (plato_lerobot/envs/registry.py)
 WORLDS: dict[str, dict] = {
-    name: {"env_type": spec.env_type, "module": spec.benchmark_tasks, "configs": spec.configs,
-           "diagnostics": spec.diagnostics}
+    name: {"env_type": spec.env_type, "module": spec.benchmark_tasks, "configs": spec.configs}
     for name, spec in ((name, REGISTRY[name]) for name in BENCHMARK_WORLDS)
 }
 

@@ -67,7 +67,7 @@ def aggregate(world: str, tasks: list[str], methods: list[str], trainings: list[
 
 def summarise_diagnoses(reports: list[dict]) -> dict | None:
     """Mean over seeds and tasks of plato-diagnose's numbers: success with the prior's and the
-    posterior's z (%, posterior None for methods without a latent) and ego speed against the goal demos'."""
+    posterior's z (%, posterior None for methods without a latent) and robot speed against the goal demos'."""
     if not reports:
         return None
 
@@ -78,7 +78,7 @@ def summarise_diagnoses(reports: list[dict]) -> dict | None:
     prior, posterior = average("prior", "success"), average("posterior", "success")
     return {"seeds": sorted(r["seed"] for r in reports), "episodes_per_task": reports[0]["episodes_per_task"],
             "prior_success": 100.0 * prior, "posterior_success": None if posterior is None else 100.0 * posterior,
-            "ego_speed": average("prior", "speed"),
+            "robot_speed": average("prior", "speed"), "unit": reports[0].get("distance_unit", "px"),
             "demo_speed": float(np.mean([row["demo_speed"] for r in reports for row in r["tasks"].values()]))}
 
 
@@ -120,13 +120,14 @@ def markdown(results: dict) -> str:
         lines += ["", f"`plato-diagnose`, {first['episodes_per_task']} episodes per task and seed, averaged over tasks "
                   "and seeds: success with the prior's z (what `lerobot-eval` measures, on other start states) and "
                   "with the posterior's z of the goal demo's interaction (a gap: a weak prior); the mean speed of "
-                  "the ego in the rollouts against the goal demos'.", "",
-                  "| method | success, prior z (%) | success, posterior z (%) | ego speed (px/s) | goal demos (px/s) |",
+                  "the robot (Block2D's ego, the Panda's end-effector) in the rollouts against the goal demos'.", "",
+                  f"| method | success, prior z (%) | success, posterior z (%) | robot speed ({first['unit']}/s) | "
+                  f"goal demos ({first['unit']}/s) |",
                   "|---|---|---|---|---|"]
         for row in diagnosed:
             d = row["diagnose"]
             posterior = "-" if d["posterior_success"] is None else f"{d['posterior_success']:.1f}"
-            lines.append(f"| {row['name']} | {d['prior_success']:.1f} | {posterior} | {d['ego_speed']:.1f} | "
+            lines.append(f"| {row['name']} | {d['prior_success']:.1f} | {posterior} | {d['robot_speed']:.1f} | "
                          f"{d['demo_speed']:.1f} |")
     if copy_l1 is not None:
         lines += ["", f"Copy baseline (the previous action held) on the training play: normalised L1 {copy_l1:.3f}. "

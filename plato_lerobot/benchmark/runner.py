@@ -422,10 +422,10 @@ class Benchmark:
 
     def diagnose(self, key: RunKey) -> dict | None:
         """plato-diagnose on the run's checkpoint: success with the prior's and the posterior's z and the
-        ego's speed against the goal demos' (worlds with diagnostics only; the preset's episodes; the
-        play methods only: gc_* have no prior)."""
+        robot's speed against the goal demos' (the preset's episodes; the play methods only: gc_* have
+        no prior)."""
         episodes = self.preset.diagnose_episodes
-        if not episodes or not WORLDS[self.world].get("diagnostics") or key.method not in PLAY_METHODS:
+        if not episodes or key.method not in PLAY_METHODS:
             return None
         run = self.run_dir(key)
         done = run / "diagnose.json"
@@ -436,7 +436,7 @@ class Benchmark:
         self.say(f"  diagnose {key.name}: {episodes} episodes per task with the prior's and the posterior's z")
         tmp = run / "diagnose.partial.json"  # write_json uses diagnose.json.tmp
         self.execute(f"diagnose {key.name}", [command_path("plato-diagnose"), f"--checkpoint={self.checkpoint(key)}",
-                                             f"--episodes={episodes}", f"--output={tmp}"],
+                                             f"--world={self.world}", f"--episodes={episodes}", f"--output={tmp}"],
                      f"diagnose_{key.folder}_seed{key.seed}", progress=True)
         report = {"method": key.method, "seed": key.seed, **read_json(tmp), "settings": settings}
         write_json(done, report)

@@ -36,7 +36,7 @@ class WorldSpec:
     configs: str  # folder of configs/ with the paper's training settings per method
     benchmark_tasks: str  # module whose TASKS the benchmark evaluates
     default_task: str  # the LeRobot env config's default --env.task
-    diagnostics: bool = False  # plato-diagnose knows this world
+    length_unit: str  # of its positions: "px" (Block2D) or "m" (the Panda worlds); plato-diagnose reports in it
 
     @property
     def module(self) -> str:
@@ -92,7 +92,7 @@ WORLDS: dict[str, WorldSpec] = {
             configs="block2d",
             benchmark_tasks="plato_lerobot.envs.block2d",
             default_task="push_left",
-            diagnostics=True,
+            length_unit="px",
         ),
         WorldSpec(
             name="block3d_flat",
@@ -111,6 +111,7 @@ WORLDS: dict[str, WorldSpec] = {
             configs="block3d_flat",
             benchmark_tasks="plato_lerobot.envs.block3d_flat",
             default_task="push_left",
+            length_unit="m",
         ),
         WorldSpec(
             name="block3d_platforms",
@@ -129,6 +130,7 @@ WORLDS: dict[str, WorldSpec] = {
             configs="block3d_platforms",
             benchmark_tasks="plato_lerobot.envs.block3d_platforms",
             default_task="lift_forward",
+            length_unit="m",
         ),
         WorldSpec(
             name="mug3d_platforms",
@@ -147,6 +149,7 @@ WORLDS: dict[str, WorldSpec] = {
             configs="mug3d_platforms",
             benchmark_tasks="plato_lerobot.envs.mug3d_platforms",
             default_task="push_left",
+            length_unit="m",
         ),
         WorldSpec(
             name="playroom3d",
@@ -165,6 +168,7 @@ WORLDS: dict[str, WorldSpec] = {
             configs="playroom3d",
             benchmark_tasks="plato_lerobot.envs.playroom3d",
             default_task="drawer_open",
+            length_unit="m",
         ),
     )
 }

@@ -73,6 +73,21 @@ def test_plato_segment_names_the_column_episode_and_frame(play, tmp_path, capsys
     assert not (tmp_path / "out").exists(), "nothing written"
 
 
+def test_plato_segment_replaces_stats_an_edit_made_stale_and_keeps_the_rest(play, tmp_path, caplog):
+    """A finite value fixed in a data file after recording: the input's action stats are stale.
+    The output's are computed from the data; the untouched columns keep the recorder's, bit for bit."""
+    raw = poisoned_copy(play["raw"], tmp_path / "raw", F.ACTION, value=1e4)
+    with caplog.at_level("WARNING"):
+        seg.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
+    assert f"statistics of {F.ACTION} do not match its data" in caplog.text
+    before = json.loads((raw / "meta" / "stats.json").read_text())
+    after = json.loads((tmp_path / "out" / "meta" / "stats.json").read_text())
+    assert before[F.ACTION]["max"][0] < 1e4 and after[F.ACTION]["max"][0] == pytest.approx(1e4)
+    assert all(after[key] == before[key] for key in before if key != F.ACTION)
+    episodes = pq.read_table(next((tmp_path / "out" / "meta" / "episodes").glob("*/*.parquet")))
+    assert max(episodes.column(f"stats/{F.ACTION}/max").to_pylist()[BAD_EPISODE]) == pytest.approx(1e4)
+
+
 @pytest.mark.parametrize("method", ["plato", "play_gcbc", "gc_act"])
 @pytest.mark.parametrize("key, value", [(F.OBS_STATE, float("nan")), (F.ACTION, float("inf"))])
 def test_every_method_refuses_non_finite_training_data(play, tmp_path, method, key, value):

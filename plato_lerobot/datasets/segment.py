@@ -512,10 +512,11 @@ def output_features(result: Segmentation, raw: RawPlay) -> dict[str, tuple[np.nd
 
 
 def episode_stats(columns: dict[str, tuple[np.ndarray, dict]], offsets: np.ndarray) -> list[dict]:
-    """Per-episode statistics of the new columns with LeRobot's own ``compute_episode_stats``.
+    """Per-episode statistics of ``columns`` with LeRobot's own ``compute_episode_stats``.
 
-    The recorder computes stats the same way (per episode, then ``aggregate_stats``), so the
-    new columns get exactly the numbers ``recompute_stats`` would give them.
+    The recorder computes stats the same way (per episode, then ``aggregate_stats``), so an
+    unedited recording's columns get back exactly its numbers, and every column those
+    ``recompute_stats`` would give it.
     """
     features = {key: info for key, (_, info) in columns.items()}
     stats = []
@@ -526,7 +527,7 @@ def episode_stats(columns: dict[str, tuple[np.ndarray, dict]], offsets: np.ndarr
 
 
 def write_episode_stats(root: Path, per_episode: list[dict], episode_index: np.ndarray) -> None:
-    """Add the new columns' per-episode stats to ``meta/episodes`` (``stats/<key>/<stat>``).
+    """Write every column's per-episode stats into ``meta/episodes`` (``stats/<key>/<stat>``).
 
     ``modify_features`` copies the episode metadata unchanged, and LeRobot's
     ``delete_episodes`` / ``split_dataset`` rebuild ``stats.json`` from these per-episode
@@ -547,6 +548,12 @@ def write_episode_stats(root: Path, per_episode: list[dict], episode_index: np.n
         pq.write_table(table, path)
 
 
+def numeric_columns(dataset: LeRobotDataset) -> dict[str, tuple[np.ndarray, dict]]:
+    """Every numeric column of ``dataset`` (images and videos excepted), in ``output_features``' form."""
+    return {key: (arrow_column(dataset, key), info) for key, info in dataset.meta.features.items()
+            if info["dtype"] not in ("image", "video", "string", "language")}
+
+
 def write_segmented(
     dataset: LeRobotDataset,
     columns: dict[str, tuple[np.ndarray, dict]],
@@ -557,9 +564,12 @@ def write_segmented(
     """A new dataset = the input + ``columns``, with stats for every column.
 
     The copy (data, videos, episode metadata) is LeRobot's ``modify_features``; columns of
-    an earlier segmentation are replaced. It leaves the new columns without stats, so they
-    are computed here and written through ``write_stats`` and the episode metadata.
+    an earlier segmentation are replaced. It copies the input's stats and leaves the new
+    columns without any, so the stats of every numeric column, the input's included, are
+    computed here from the data as written (``fresh_stats``) and stored through ``write_stats``
+    and the episode metadata. Image and video stats (sampled frames) are the input's.
     """
+    every_column = {**numeric_columns(dataset), **columns}
     replaced = [key for key in columns if key in dataset.meta.features]
     if replaced:
         # modify_features refuses to add a key the source has, even one it is told to remove.
@@ -571,13 +581,35 @@ def write_segmented(
     finally:
         if replaced:
             shutil.rmtree(stripped, ignore_errors=True)
-    per_episode = episode_stats(columns, raw.offsets)
-    stats = dict(new.meta.stats or {})
-    stats.update(aggregate_stats(per_episode))
+    per_episode = episode_stats(every_column, raw.offsets)
+    stats, rewritten = fresh_stats(dict(new.meta.stats or {}), aggregate_stats(per_episode), set(columns))
     write_stats(stats, new.root)
     new.meta.stats = stats
-    write_episode_stats(new.root, per_episode, raw.episode_index)
+    write_episode_stats(new.root, [{key: row[key] for key in rewritten} for row in per_episode], raw.episode_index)
     return new
+
+
+def fresh_stats(copied: dict, computed: dict, new_columns: set[str]) -> tuple[dict, list[str]]:
+    """The output's stats: the computed ones wherever the copied input's do not match its data.
+
+    The recorder's numbers and these agree to float rounding on an untouched recording, and the
+    input's are kept there, so a segmentation changes no normalisation (training stays bit for
+    bit reproducible). An input edited after recording (a value fixed in a data file) carries
+    stale stats, which every policy would normalise with: those columns are replaced and named.
+    Returns the stats and the columns whose stats were (re)written.
+    """
+    stale = [key for key in computed
+             if key not in new_columns and key in copied and not stats_match(copied[key], computed[key])]
+    if stale:
+        logger.warning("the input's statistics of %s do not match its data (edited after recording?): recomputed",
+                       ", ".join(stale))
+    rewritten = sorted(new_columns | set(stale) | (set(computed) - set(copied)))
+    return {**copied, **{key: computed[key] for key in rewritten}}, rewritten
+
+
+def stats_match(copied: dict, computed: dict) -> bool:
+    return all(stat in copied and np.allclose(np.asarray(copied[stat], np.float64), np.asarray(value, np.float64),
+                                              rtol=1e-5, atol=1e-6) for stat, value in computed.items())
 
 
 # ======================================================================================

@@ -4,7 +4,7 @@ extra ``--policy.*`` flags, scored by ``lerobot-eval`` like the benchmark's own 
     python benchmarks/ablation.py outputs/bench3d_cpu --method plato --seeds 0 1 --name input_clip10 \\
         --flags=--policy.input_clip=10 [--flags=--policy.other=v ...] [--jobs 2]
     python benchmarks/ablation.py outputs/bench3d_cpu --method play_lmp play_gcbc --name input_clip10 \\
-        --flags=--policy.input_clip=10 --baseline-from docs/results/block3d_flat_cpu.json --jobs 2
+        --flags=--policy.input_clip=10 --baseline-from docs/results/block3d_flat_cpu_without_clip.json --jobs 2
 
 A learning change goes in only with such a table beside the runs it would replace (the project's
 rule for deviations from the released code). Trains ``runs/<method>+<name>/seed<k>`` with the

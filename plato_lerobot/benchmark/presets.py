@@ -5,7 +5,7 @@ for the wall times of ``smoke`` and ``demo``. ``cpu`` (3 methods x 3 seeds, 3,00
 frames x 8 windows at lr 3e-3, chosen from the learning curve
 docs/results/block2d_cpu_learning_curve.png) took 31.7 minutes with ``--jobs 2`` on 2 cores
 (docs/results/block2d_cpu.md); in the 3D worlds it evaluates 10 episodes per task and seed and
-diagnoses 3 (WORLD_BUDGETS; Block3D-Flat, 2 seeds: 1 h 43 min, docs/results/block3d_flat_cpu.md); ``paper``
+diagnoses 3 (WORLD_BUDGETS; Block3D-Flat: about 3.3 h, docs/results/block3d_flat_cpu.md); ``paper``
 is the paper's scale (15 h of scripted play, the configs' batch 1024 x 100k steps) for a GPU.
 """
 
@@ -96,7 +96,7 @@ PRESETS: dict[str, Preset] = {
 # of 2 cores; training keeps Block2D's 3,000 x 16 x 8 windows at lr 3e-3.
 WORLD_BUDGETS: dict[tuple[str, str], dict] = {
     ("cpu", world): {"episodes_per_task": 10, "diagnose_episodes": 3,
-                     "description": "3 methods x 3 seeds, 10 episodes per task and seed, sized for 2 h on 2 cores "
+                     "description": "3 methods x 3 seeds, 10 episodes per task and seed, about 3 h on 2 cores "
                                     "with --jobs 2; resumable, run it in the background"}
     for world in ("block3d_flat", "block3d_platforms", "mug3d_platforms", "playroom3d")
 }

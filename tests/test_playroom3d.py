@@ -166,6 +166,13 @@ def test_goal_demo_replay_succeeds(task):
     env.close()
 
 
+def test_a_rarely_feasible_task_still_gets_a_goal():
+    """cabinet_open can start in ~5 % of draws; seed 100019 found none in the base's 100 attempts."""
+    env = gym.make("plato/Playroom3D-v0", task="cabinet_open", render_mode=None)
+    env.reset(seed=100_019)
+    assert len(env.unwrapped.goal_demo) > 0 and env.unwrapped.max_steps > len(env.unwrapped.goal_demo)
+
+
 def test_block_in_the_drawer_rides_along_until_touched(free_env):
     free_env.object.start_in = "drawer"  # free play, the block starting in the drawer (as for from_drawer)
     try:

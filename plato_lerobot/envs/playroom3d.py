@@ -105,6 +105,11 @@ class Playroom3DEnv(PandaTabletopEnv):
 
     TASKS = TASKS
     WORLD_NAME = "playroom3d"
+    # cabinet_open is feasible in about 5 % of starts (door closed, p = 0.5, and the block clear of
+    # the door's sweep in about 1 of 10 of those): with the base's 100 attempts, 0.6 % of its resets
+    # raised (seed 100019 among the first 20 evaluation seeds). Resets that succeeded within 100 are
+    # unchanged: the same draws come first.
+    GOAL_ATTEMPTS = 1000
     ENVIRONMENT_STATE_NAMES = list(_SPEC.environment_state_names)
     CAMERA_EYE, CAMERA_TARGET = (-0.25, 0.55, 0.85), (0.42, -0.02, 0.28)  # from the front left: desk, drawer, cabinet
 

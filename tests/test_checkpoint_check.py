@@ -114,7 +114,8 @@ def test_plato_diagnose_names_another_worlds_checkpoint_or_dataset(checkpoints, 
     info["features"]["observation.state"]["names"] = list(flat.agent_pos_names)
     (dataset / "meta" / "info.json").write_text(json.dumps(info))
     diagnose = [str(BIN / "plato-diagnose"), "--episodes=1", "--tasks=push_left"]
-    for args, message in (([f"--checkpoint={checkpoint}"], "trained on block3d_flat play, not on block2d play"),
+    for args, message in (([f"--checkpoint={checkpoint}", "--world=block2d"], "trained on block3d_flat play, not on block2d play"),
+                          ([f"--checkpoint={checkpoint}"], "share: pass --world block3d_flat or --world block3d_platforms"),
                           ([f"--checkpoint={checkpoints['plato']}", f"--dataset={dataset}"], "is not Block2D play")):
         done = subprocess.run([*diagnose, *args], capture_output=True, text=True, timeout=300)
         assert done.returncode == 2 and message in done.stderr, done.stderr[-2000:]

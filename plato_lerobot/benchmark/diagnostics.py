@@ -281,16 +281,14 @@ def print_report(report: dict) -> None:
 def checkpoint_world(checkpoint: str, asked: str | None) -> tuple[str | None, str | None]:
     """The world to diagnose in, or None and the problem: the checkpoint's, or ``asked`` where its
     layout is several worlds' (Block3D-Flat and Block3D-Platforms share one)."""
-    from plato_lerobot.policies.common.checkpoint_check import has_layout, inspect_checkpoint
-    from plato_lerobot.policies.common.world_layout import known_layouts
+    from plato_lerobot.policies.common.checkpoint_check import inspect_checkpoint
 
     checked = inspect_checkpoint(checkpoint, world=asked)  # read as data: nothing of it runs yet
     if not checked.ok:
         return None, "; ".join(checked.problems)
     if asked is not None:
         return asked, None
-    config = json.loads((Path(checkpoint) / "config.json").read_text())
-    worlds = [layout.world for layout in known_layouts() if has_layout(config, layout)]
+    worlds = checked.worlds
     if len(worlds) == 1:
         return worlds[0], None
     if not worlds:

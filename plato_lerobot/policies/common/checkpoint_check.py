@@ -44,16 +44,21 @@ class CheckpointReport:
     policy_type: str | None = None
     steps: list[str] = field(default_factory=list)  # "file: registry name" per processor step
     tensors: dict[str, int] = field(default_factory=dict)  # safetensors file -> tensor count
-    world: str | None = None  # the (first) world whose feature layout the checkpoint has
+    worlds: list[str] = field(default_factory=list)  # the worlds whose feature layout the checkpoint has
     problems: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
         return not self.problems
 
+    @property
+    def world(self) -> str | None:
+        """The first world with the checkpoint's layout (Block3D-Flat, Block3D-Platforms and Mug3D-Platforms share one)."""
+        return self.worlds[0] if self.worlds else None
+
     def describe(self) -> str:
         lines = [f"checkpoint {self.root}", f"  policy type: {self.policy_type or '?'}",
-                 f"  trained on: {self.world + ' play' if self.world else 'no known world layout'}"]
+                 f"  trained on: {' / '.join(self.worlds) + ' play' if self.worlds else 'no known world layout'}"]
         lines += [f"  processor step: {step}" for step in self.steps]
         lines += [f"  {name}: {count} tensors, header and size consistent" for name, count in self.tensors.items()]
         lines += [f"  PROBLEM: {problem}" for problem in self.problems]
@@ -161,9 +166,8 @@ def check_config(root: Path, report: CheckpointReport, world: str | None) -> Non
     if report.policy_type not in PreTrainedConfig.get_known_choices():
         report.problems.append(f"config.json has policy type {report.policy_type!r}, which no installed LeRobot "
                                "policy registers")
-    matching = [layout.world for layout in known_layouts() if has_layout(config, layout)]
-    report.world = matching[0] if matching else None
-    if world is not None and world not in matching:
+    report.worlds = [layout.world for layout in known_layouts() if has_layout(config, layout)]
+    if world is not None and world not in report.worlds:
         trained = f"{report.world} play" if report.world else "a layout no PLATO world has"
         report.problems.append(f"trained on {trained}, not on {world} play"
                                + (f": evaluate it with --env.type=plato_{report.world}" if report.world else ""))

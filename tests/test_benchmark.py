@@ -71,6 +71,7 @@ def test_smoke_preset_end_to_end(smoke):
     assert {r["method"] for r in rows} == {"plato", "play_lmp", "play_gcbc"}
     markdown = (out / "results.md").read_text()
     assert "Push-L" in markdown and "Copy baseline" in markdown and "Settings beyond the defaults" in markdown
+    assert "segmented at contact" in markdown and results["preset"]["segmentation"] == "contact"
     assert "success, posterior z (%)" in markdown and "LeRobot data share" in markdown
     for name in ("success_bars.png", "latents_tsne.png"):
         assert (out / name).read_bytes()[:8] == PNG, name
@@ -335,6 +336,28 @@ def test_a_rerun_with_other_settings_refuses_naming_each_difference(smoke, tmp_p
         assert done.returncode == 2, done.stderr[-3000:]
         assert difference in done.stderr and "another --output" in done.stderr and "--redo" in done.stderr
     assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before, "nothing replaced"
+
+
+@pytest.mark.parametrize(("flag", "difference"), [(["--segmentation", "motion"], "segmentation 'contact' (this run: 'motion')"),
+                                                (["--false-contact", "4"], "false_contact 0.0 (this run: 4.0)")])
+def test_a_rerun_with_another_segmentation_refuses(smoke, tmp_path, flag, difference):
+    out, command = smoke_copy(smoke, tmp_path)
+    done = subprocess.run([*command, *flag], capture_output=True, text=True, cwd=REPO)
+    assert done.returncode == 1 and difference in done.stderr and "another --output" in done.stderr
+    made = json.loads((out / "data" / "play_segmented.done.json").read_text())
+    assert made["segmentation"] == "contact" and made["false_contact"] == 0.0
+
+
+@pytest.mark.slow  # ~2 min: a smoke benchmark of PLATO on play segmented without the contact sensor
+def test_smoke_benchmark_segmented_by_motion(tmp_path):
+    out = tmp_path / "motion"
+    run([*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--methods", "plato", "--segmentation",
+         "motion", "--no-tsne", "--output", str(out)])
+    assert json.loads((out / "data" / "play_segmented.done.json").read_text())["segmentation"] == "motion"
+    assert "--from-motion" in (out / "logs" / "segment_play.log").read_text().splitlines()[0]
+    assert "without the contact sensor" in (out / "results.md").read_text()
+    assert json.loads((out / "runs" / "plato" / "seed0" / "train.done.json").read_text())["settings"][
+        "segmentation"] == "motion"
 
 
 @pytest.mark.slow  # ~45 s: a retraining and its evaluation

@@ -259,20 +259,6 @@ def test_false_contact_zero_is_identity():
     assert injected == 0 and np.array_equal(noisy, contact)
 
 
-def test_motion_contact_from_velocity_and_from_pose():
-    n = 60
-    state = np.zeros((n, len(ENV_NAMES)), dtype=np.float32)
-    state[20:30, 2] = 5.0  # vx
-    state[:, 0] = np.cumsum(state[:, 2]) * 0.1  # x integrates vx at 10 Hz
-    offsets = np.array([0, n])
-    moving = seg.motion_contact(state, offsets, threshold=1.0, names=ENV_NAMES)
-    assert np.flatnonzero(moving).tolist() == list(range(20, 30))
-    no_velocity = [name if name not in ("vx", "vy") else f"u{name}" for name in ENV_NAMES]
-    by_pose = seg.motion_contact(state, offsets, threshold=1.0, names=no_velocity, fps=10)
-    assert np.flatnonzero(by_pose).tolist() == list(range(20, 30))
-    assert tuples(moving) == [(0, 18, 33, 60)]
-
-
 def test_no_interaction_error_has_statistics():
     n = 300
     contact = contact_from_runs(n, [(10, 200)])
@@ -445,23 +431,39 @@ def test_resegmenting_replaces_the_columns(segmented, tmp_path):
     np.testing.assert_array_equal(seg.arrow_column(again, CONTACT), segmented["contact"])  # recorded contact kept
 
 
-def test_missing_contact_names_the_flag_and_from_motion_works(tmp_path, capsys):
+def test_missing_contact_names_the_flag_and_from_motion_needs_a_world(tmp_path, capsys):
     features = {k: v for k, v in RAW_FEATURES.items() if k != CONTACT}
-    contact = write_raw_dataset(tmp_path / "raw", "local/nocontact", features=features)
+    write_raw_dataset(tmp_path / "raw", "local/nocontact", features=features)
     with pytest.raises(SystemExit) as error:
         run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out")
     assert error.value.code == 2 and "--from-motion" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as error:  # no robot_type: no geometry to read contact from
+        run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out", "--from-motion")
+    assert error.value.code == 2 and "robot_type None" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
 
-    run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out", "--from-motion")
-    out = LeRobotDataset("local/raw_segmented", root=tmp_path / "out")
-    expected = seg.segment(contact, np.array([0, 60, 220, 260]), PARAMS, np.random.default_rng(0))
-    np.testing.assert_array_equal(seg.arrow_column(out, PHASE), expected.columns[PHASE])
 
+def test_from_motion_agrees_with_contact_on_recorded_play(block2d_play, tmp_path):
+    """Recorded Block2D play segmented without its contact column finds the same interaction frames."""
+    run_cli("--input", block2d_play["raw"], "--output", tmp_path / "tracked", "--from-motion")
+    tracked = seg.arrow_column(LeRobotDataset("local/raw_segmented", root=tmp_path / "tracked"), PHASE) == 1
+    contact = seg.arrow_column(LeRobotDataset("local/segmented", root=block2d_play["segmented"]), PHASE) == 1
+    assert (tracked & contact).sum() / (tracked | contact).sum() > 0.8
     with pytest.raises(SystemExit):  # an existing output is only replaced on request
-        run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out", "--from-motion")
-    assert "--overwrite" in capsys.readouterr().err
-    run_cli("--input", tmp_path / "raw", "--output", tmp_path / "out", "--from-motion", "--overwrite")
+        run_cli("--input", block2d_play["raw"], "--output", tmp_path / "tracked", "--from-motion")
+
+
+def test_tracker_noise_lands_on_the_object_position_only(block2d_play, tmp_path):
+    run_cli("--input", block2d_play["raw"], "--output", tmp_path / "noisy", "--object-noise-std", "5")
+    raw = LeRobotDataset("local/raw", root=block2d_play["raw"])
+    noisy = LeRobotDataset("local/raw_segmented", root=tmp_path / "noisy")
+    error = seg.arrow_column(noisy, OBS_ENV_STATE) - seg.arrow_column(raw, OBS_ENV_STATE)
+    np.testing.assert_allclose(error[:, :2].std(axis=0), 5.0, rtol=0.1)  # x, y
+    assert np.all(error[:, 2:] == 0)  # velocities, angle and size as recorded
+    np.testing.assert_array_equal(seg.arrow_column(noisy, CONTACT), seg.arrow_column(raw, CONTACT))
+    state = seg.arrow_column(noisy, OBS_ENV_STATE)
+    np.testing.assert_allclose(noisy.meta.stats[OBS_ENV_STATE]["mean"], state.mean(axis=0), rtol=1e-4, atol=1e-4)
+    assert {tuple(goal) for goal in seg.arrow_column(noisy, OBS_GOAL)} <= {tuple(row) for row in state}  # goals seen
 
 
 def test_no_interaction_is_a_clear_error(tmp_path, capsys):

@@ -7,7 +7,9 @@
 
 Budgets override the preset: --steps, --batch-size, --hours-of-play, --episodes-per-task, --seeds 0 1 2,
 --methods plato play_lmp play_gcbc plato_pre plato_r gc_act gc_diffusion, and --method-steps gc_act=900 for
-one method's steps (an equal wall-clock budget, docs/benchmark.md). Rerunning the same command skips every
+one method's steps (an equal wall-clock budget, docs/benchmark.md). The play is segmented at contact unless
+--segmentation motion (without the contact sensor, docs/segmentation.md); --false-contact P makes P % of the
+interactions false (the paper's robustness ablation). Rerunning the same command skips every
 finished stage (data, each training, each evaluation) and resumes an interrupted training. A rerun with
 other settings refuses, naming each difference: use another --output, or --redo train|eval|diagnose.
 Ctrl-C stops every running command; rerun the same command to resume.
@@ -29,6 +31,7 @@ from pathlib import Path
 from plato_lerobot.benchmark import latents, results
 from plato_lerobot.benchmark.presets import METHODS, PAPER, PRESETS, WORLDS, Preset, preset_for
 from plato_lerobot.benchmark.runner import (
+    SEGMENTED_BEFORE,
     STAGE_KINDS,
     Benchmark,
     Interrupted,
@@ -37,6 +40,7 @@ from plato_lerobot.benchmark.runner import (
     StageSettingsError,
     as_dict,
     read_json,
+    setting_differences,
     stop_children,
     write_json,
 )
@@ -61,6 +65,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--episodes-per-task", type=positive(int), help="evaluation episodes per task and run")
     parser.add_argument("--eval-batch-size", type=positive(int), help="vectorised envs per lerobot-eval batch")
     parser.add_argument("--device", help="cpu / cuda / mps (default: the preset's)")
+    parser.add_argument("--segmentation", choices=("contact", "motion"),
+                        help="how plato-segment finds interactions: the recorded contact sensor (default) or, "
+                             "'motion', the robot's state and the tracked object state (--from-motion, "
+                             "docs/segmentation.md)")
+    parser.add_argument("--false-contact", type=percent, metavar="P",
+                        help="make P %% of the interactions false contacts (plato-segment --false-contact; the "
+                             "paper's robustness ablation)")
     parser.add_argument("--jobs", type=positive(int), default=1, help="runs (train + eval) in parallel")
     parser.add_argument("--redo", nargs="+", choices=STAGE_KINDS, default=(),
                         help="replace the finished stages of these kinds that were made with other settings "
@@ -88,6 +99,17 @@ def positive(kind: type):
     return parse
 
 
+def percent(text: str) -> float:
+    """An argparse type: a percentage in [0, 100)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 <= value < 100:
+        raise argparse.ArgumentTypeError(f"must be in [0, 100), got {text}")
+    return value
+
+
 def method_steps(text: str) -> tuple[str, int]:
     """``METHOD=STEPS`` of --method-steps, checked."""
     method, _, steps = text.partition("=")
@@ -103,6 +125,7 @@ def resolve_preset(args: argparse.Namespace) -> Preset:
         batch_size=args.batch_size, hours_of_play=args.hours_of_play,
         episodes_per_task=args.episodes_per_task, eval_batch_size=args.eval_batch_size, device=args.device,
         seeds=tuple(args.seeds) if args.seeds else None, methods=tuple(args.methods) if args.methods else None,
+        segmentation=args.segmentation, false_contact=args.false_contact,
     )
     return preset
 
@@ -135,12 +158,17 @@ def run_benchmark(world: str, preset: Preset, output: Path, jobs: int = 1, tsne:
     if previous and previous.get("preset", {}).get("hours_of_play") != preset.hours_of_play:
         raise SystemExit(f"{output} holds a benchmark with {previous['preset']['hours_of_play']} h of play; "
                          f"use another --output for {preset.hours_of_play} h.")
+    made = {**SEGMENTED_BEFORE, **(previous or {}).get("preset", {})}
+    wanted = {"segmentation": preset.segmentation, "false_contact": preset.false_contact}
+    if previous and (differences := setting_differences(made, wanted)):
+        raise SystemExit(f"{output} holds a benchmark segmented with {'; '.join(differences)}; use another --output.")
     # Seed-major order: an interrupted benchmark has every method at the first seeds, a comparable table.
     keys = [RunKey(m, s) for s in preset.seeds for m in preset.methods]
     bench.check_stages(keys)  # before anything runs: no stage made with other settings is kept under this label
     write_json(bench.out / "benchmark.json", {"world": world, "preset": as_dict(preset)})
     say(f"plato-benchmark: {world}, preset {preset.name} ({preset.description})\n"
-        f"  methods {list(preset.methods)}, seeds {list(preset.seeds)}, {preset.hours_of_play} h of play, "
+        f"  methods {list(preset.methods)}, seeds {list(preset.seeds)}, {preset.hours_of_play} h of play "
+        f"segmented by {preset.segmentation}, "
         f"{preset.episodes_per_task} episodes per task, output {bench.out}")
 
     say("[data] training play")

@@ -57,6 +57,10 @@ class Preset:
     tsne_points: int = 300
     diagnose_episodes: int = 0  # plato-diagnose episodes per task and run (prior vs posterior z, robot speed); 0: none
     description: str = ""
+    # How plato-segment finds interactions: "contact" (the recorded sensor) or "motion" (--from-motion: the robot's
+    # state and the tracked object state, docs/segmentation.md).
+    segmentation: str = "contact"
+    false_contact: float = 0.0  # plato-segment --false-contact: % of the interactions made false (the paper's ablation)
 
     def steps_for(self, method: str) -> int | None:
         return dict(self.method_steps).get(method, self.steps)

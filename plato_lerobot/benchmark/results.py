@@ -11,6 +11,11 @@ import numpy as np
 
 from plato_lerobot.benchmark.presets import METHOD_NAMES, PAPER, paper_value, task_title
 
+SEGMENTATION_TEXT = {  # how the play was segmented (Preset.segmentation)
+    "contact": "segmented at contact (the recorded sensor)",
+    "motion": "segmented without the contact sensor (`plato-segment --from-motion`: robot state and tracked object)",
+}
+
 
 def mean_se(values: list[float]) -> tuple[float, float | None]:
     """Mean and standard error (std with ddof 1 / sqrt(n)); se None with one value."""
@@ -90,7 +95,10 @@ def markdown(results: dict) -> str:
         "",
         f"Success % per task, mean (std-err) over seeds {preset['seeds']}, {preset['episodes_per_task']} "
         f"episodes per task and seed (`lerobot-eval`); **paper** rows: "
-        f"{results['paper_source'] or 'none for this world'}. Play: {preset['hours_of_play']} h scripted.",
+        f"{results['paper_source'] or 'none for this world'}. Play: {preset['hours_of_play']} h scripted, "
+        f"{SEGMENTATION_TEXT[preset.get('segmentation', 'contact')]}"
+        + (f", {preset['false_contact']:g} % of the interactions made false contacts" if preset.get("false_contact") else "")
+        + ".",
         "",
         "| method | " + " | ".join(titles) + " | avg |",
         "|---|" + "---|" * (len(tasks) + 1),

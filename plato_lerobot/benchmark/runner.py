@@ -3,7 +3,8 @@ commands as subprocesses, one folder per stage, each finished stage kept (resuma
 
 Layout under ``--output``::
 
-    data/play, data/play_segmented            training play (+ ``*.done.json`` markers)
+    data/play, data/play_segmented            training play (+ ``*.done.json`` markers; segmented by contact
+                                              or, with ``--segmentation motion``, without it)
     data/heldout, data/heldout_segmented      held-out play (another seed) for the latent t-SNE
     runs/<method>/seed<k>/train               lerobot-train output_dir (checkpoints/last/pretrained_model)
     runs/<method>/seed<k>/train.done.json     training wall time, samples/s, steps, batch
@@ -71,6 +72,9 @@ def stop_children(signum: int = signal.SIGTERM) -> None:
         for process in _LIVE:
             if process.poll() is None:
                 process.send_signal(signal.SIGTERM)
+
+
+SEGMENTED_BEFORE = {"segmentation": "contact", "false_contact": 0.0}  # what a segmentation without these keys used
 
 
 def setting_differences(made: dict, wanted: dict) -> list[str]:
@@ -218,13 +222,17 @@ class Benchmark:
         steps, batch = self.budget(key.method)
         train = {"method": key.method, "seed": key.seed, "steps": steps, "batch_size": batch,
                  "policy_flags": [*self.policy_flags(key.method), *key.extra_flags], "device": self.preset.device,
-                 "hours_of_play": self.preset.hours_of_play}
+                 "hours_of_play": self.preset.hours_of_play, **self.segmentation()}
         if kind == "train":
             return train
         if kind == "eval":
             return {"episodes_per_task": self.preset.episodes_per_task, "eval_batch_size": self.eval_batch(),
                     "env_flags": list(env_flags), "device": self.preset.device, "train": train}
         return {"episodes": self.preset.diagnose_episodes, "train": train}
+
+    def segmentation(self) -> dict:
+        """How the play is segmented (a setting of the data and of every training on it)."""
+        return {"segmentation": self.preset.segmentation, "false_contact": self.preset.false_contact}
 
     def eval_batch(self) -> int:
         return max(1, min(self.preset.eval_batch_size, self.preset.episodes_per_task))
@@ -287,14 +295,25 @@ class Benchmark:
             _, seconds = self.execute(f"record {name}", args, f"record_{name}")
             write_json(raw_done, {**wanted, "seconds": seconds})
             self.say(f"    done in {seconds:.0f} s")
+        wanted = self.segmentation()
+        made = read_json(seg_done)
+        if made is not None and (differences := setting_differences({**SEGMENTED_BEFORE, **made}, wanted)):
+            raise StageSettingsError(
+                f"the {name} play in {self.out} was segmented with {'; '.join(differences)}; every run of this "
+                "folder trained on it. Use another --output for another segmentation."
+            )
         if not seg_done.exists():
             if segmented.exists():
                 shutil.rmtree(segmented)
-            self.say(f"  segment -> {segmented}")
+            self.say(f"  segment (by {wanted['segmentation']}, {wanted['false_contact']:g} % false contacts) -> {segmented}")
             args = [command_path("plato-segment"), "--input", str(raw), "--input-repo-id", raw_repo,
                     "--output", str(segmented), "--output-repo-id", seg_repo]
+            if wanted["segmentation"] == "motion":
+                args.append("--from-motion")
+            if wanted["false_contact"]:
+                args += ["--false-contact", str(wanted["false_contact"])]
             _, seconds = self.execute(f"segment {name}", args, f"segment_{name}")
-            write_json(seg_done, {"seconds": seconds})
+            write_json(seg_done, {"seconds": seconds, **wanted})
             self.say(f"    done in {seconds:.0f} s")
         return segmented, seg_repo
 

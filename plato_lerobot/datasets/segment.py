@@ -13,6 +13,11 @@ goals. This module finds them exactly as the released code does (docs/reference.
    ``max_interaction_length`` (80 steps in 2D, 100 in 3D: each world's registry entry; ``plato-segment``
    takes the dataset's world's unless ``--max-interaction-length`` is given) dropped.
 
+Without a ``contact`` column (play recorded by a robot with no contact sensor), ``--from-motion``
+takes the raw bit from the robot's own state and the tracked object state instead: each world's
+``tracked_contact`` (``envs/tracking.py``, docs/segmentation.md). ``--object-noise-std`` first adds a
+tracker's position noise to the recorded object state, to measure how either segmentation holds up.
+
 The result is written as per-frame columns of a new LeRobotDataset (``features.py`` names
 them): smoothed contact, the interaction a frame belongs to, its phase and the episode-relative
 ranges a sampler needs, plus an ``observation.goal`` per frame so that any goal-conditioned
@@ -27,7 +32,7 @@ Usage::
 
     plato-segment --input DIR --output DIR2 [--input-repo-id ID] [--output-repo-id ID2]
         [--max-interaction-length N] [--dilate-before 3 --dilate-after 2] [--seed 0]
-        [--false-contact P] [--from-motion --motion-threshold 10]
+        [--false-contact P] [--from-motion] [--object-noise-std S]
         [--plot-timeline EPISODE --plot-path timeline.png]
 """
 
@@ -57,8 +62,10 @@ from plato_lerobot.datasets.hub import HubUnreachable, push_dataset, require_hub
 from plato_lerobot.datasets.hub import repo_id as hub_repo_id
 from plato_lerobot.datasets.integrity import non_finite_message, readable_problem
 from plato_lerobot.datasets.lock import DatasetLocked, ensure_not_being_written, writer_lock
-from plato_lerobot.envs.registry import DEFAULT_MAX_INTERACTION_LENGTH, WORLDS, max_interaction_length
+from plato_lerobot.envs.lerobot_envs import object_noise_scale
+from plato_lerobot.envs.registry import DEFAULT_MAX_INTERACTION_LENGTH, WORLDS, load, max_interaction_length
 from plato_lerobot.features import (
+    ACTION,
     CONTACT,
     FPS,
     CONTACT_SMOOTHED,
@@ -68,6 +75,7 @@ from plato_lerobot.features import (
     INTERACTION_START,
     OBS_ENV_STATE,
     OBS_GOAL,
+    OBS_STATE,
     PHASE,
     PHASE_INTERACTION,
     PHASE_POST_INTERACTION,
@@ -84,9 +92,6 @@ logger = logging.getLogger(__name__)
 MAX_INTERACTION_LENGTH_2D = WORLDS["block2d"].max_interaction_length  # 80
 MAX_INTERACTION_LENGTH_3D = WORLDS["block3d_flat"].max_interaction_length  # 100
 FALSE_CONTACT_MAX_LENGTH = 10  # raw steps (1 s): false contacts are short blips
-MOTION_THRESHOLD = 10.0  # Block2D px/s; blocks keep sliding slowly after a push, so not ~0
-VELOCITY_NAMES = ("vx", "vy", "vz")
-POSITION_NAMES = ("x", "y", "z")
 
 
 # ======================================================================================
@@ -337,42 +342,12 @@ def inject_false_contacts(
     return contact | (np.cumsum(delta[:-1]) > 0), n_injected
 
 
-def motion_dims(names: list[str] | None, width: int) -> tuple[np.ndarray, bool]:
-    """Which object-state columns measure motion, and whether they are velocities.
-
-    Velocity columns (``vx, vy, vz``) are used directly; failing those, position columns
-    (``x, y, z``) are differenced; failing names, every column is differenced.
-    """
-    names = list(names or [])
-    velocity = [i for i, name in enumerate(names) if name in VELOCITY_NAMES]
-    if velocity:
-        return np.array(velocity), True
-    position = [i for i, name in enumerate(names) if name in POSITION_NAMES]
-    return (np.array(position) if position else np.arange(width)), False
-
-
-def motion_contact(
-    env_state: np.ndarray,
-    offsets: np.ndarray,
-    threshold: float,
-    names: list[str] | None = None,
-    fps: float = 10.0,
-) -> np.ndarray:
-    """Raw "contact" bit for datasets without one: the object moves faster than ``threshold``.
-
-    Speed is the norm of the velocity columns, or of the pose change between consecutive
-    frames times ``fps`` (units per second either way; 0 on an episode's first frame).
-    """
-    env_state = np.asarray(env_state, dtype=np.float64)
-    dims, is_velocity = motion_dims(names, env_state.shape[1])
-    part = env_state[:, dims]
-    if is_velocity:
-        speed = np.linalg.norm(part, axis=1)
-    else:
-        step = np.diff(part, axis=0, prepend=part[:1])
-        speed = np.linalg.norm(step, axis=1) * fps
-        speed[offsets[:-1][offsets[:-1] < len(speed)]] = 0.0
-    return speed > threshold
+def add_tracker_noise(env_state: np.ndarray, world: str, position_std: float, angle_std: float,
+                      rng: np.random.Generator) -> np.ndarray:
+    """The object state as a noisy tracker would have recorded it: Gaussian noise on its position (and
+    orientation) entries, the same per-entry stds as ``--env.object_noise_std`` in evaluation."""
+    scale = object_noise_scale(world, position_std, angle_std)
+    return (env_state + scale * rng.standard_normal(env_state.shape)).astype(env_state.dtype)
 
 
 @dataclass
@@ -422,7 +397,8 @@ def check_interactions(
         f"raw {source} fraction {raw_fraction:.4f}, runs found: {n_runs}, "
         f"dropped as too long: {n_long} (limit {params.max_interaction_length} smoothed steps, "
         f"longest run {int(result.runs.length.max()) if n_runs else 0}). "
-        "Check the contact signal, raise --max-interaction-length, or adjust --motion-threshold with --from-motion."
+        "Check the contact signal (with --from-motion: the world's TRACKING thresholds, docs/segmentation.md), "
+        "or raise --max-interaction-length."
     )
 
 
@@ -437,6 +413,8 @@ class RawPlay:
 
     offsets: np.ndarray
     episode_index: np.ndarray  # episode_index value of each episode in ``offsets`` order
+    agent_state: np.ndarray | None  # the robot's state and ...
+    action: np.ndarray | None  # ... its commands (--from-motion reads both)
     env_state: np.ndarray
     env_state_names: list[str] | None
     contact: np.ndarray | None  # None when the dataset has no contact column
@@ -456,14 +434,20 @@ def arrow_column(dataset: LeRobotDataset, key: str) -> np.ndarray:
 
 
 def read_raw_play(dataset: LeRobotDataset, from_motion: bool) -> RawPlay:
-    """Episode offsets, object states and (unless ``from_motion``) the raw contact bit."""
+    """Episode offsets, robot and object states and (unless ``from_motion``) the raw contact bit."""
     features = dataset.meta.features
     if OBS_ENV_STATE not in features:
         raise SegmentationError(f"dataset has no '{OBS_ENV_STATE}' column: goals cannot be drawn")
     if not from_motion and CONTACT not in features:
         raise SegmentationError(
-            f"dataset has no '{CONTACT}' column; pass --from-motion (with --motion-threshold) "
-            "to segment by object motion instead"
+            f"dataset has no '{CONTACT}' column; pass --from-motion to segment from the robot's state and the "
+            "tracked object state instead"
+        )
+    if from_motion and (dataset.meta.robot_type not in WORLDS or OBS_STATE not in features or ACTION not in features):
+        raise SegmentationError(
+            f"--from-motion reads the world's geometry, but this dataset's robot_type {dataset.meta.robot_type!r} "
+            f"(meta/info.json) is none of {sorted(WORLDS)}, or it lacks '{OBS_STATE}' or '{ACTION}': "
+            "record it with plato-record"
         )
     index = arrow_column(dataset, "index")
     if np.any(np.diff(index) <= 0):
@@ -473,11 +457,19 @@ def read_raw_play(dataset: LeRobotDataset, from_motion: bool) -> RawPlay:
     return RawPlay(
         offsets=offsets,
         episode_index=episode[offsets[:-1]],
+        agent_state=arrow_column(dataset, OBS_STATE).astype(np.float32, copy=False) if OBS_STATE in features else None,
+        action=arrow_column(dataset, ACTION).astype(np.float32, copy=False) if ACTION in features else None,
         env_state=arrow_column(dataset, OBS_ENV_STATE).astype(np.float32, copy=False),
         env_state_names=features[OBS_ENV_STATE].get("names"),
         contact=None if from_motion else arrow_column(dataset, CONTACT).astype(bool).reshape(-1),
         fps=float(dataset.meta.fps),
     )
+
+
+def tracked_contact(raw: RawPlay, world: str) -> np.ndarray:
+    """The raw contact bit from the robot's and the tracked object's states: the world's ``tracked_contact``."""
+    env_class = load(WORLDS[world].entry_point)
+    return env_class.tracked_contact(raw.agent_state, raw.env_state, raw.action, raw.offsets, raw.fps)
 
 
 def require_finite(dataset: LeRobotDataset, raw: RawPlay) -> None:
@@ -502,12 +494,14 @@ def require_world_rate(dataset: LeRobotDataset) -> None:
         )
 
 
-def output_features(result: Segmentation, raw: RawPlay) -> dict[str, tuple[np.ndarray, dict]]:
+def output_features(result: Segmentation, raw: RawPlay, noisy_state: bool = False) -> dict[str, tuple[np.ndarray, dict]]:
     """The new columns in ``dataset_tools.modify_features``'s ``{key: (values, info)}`` form."""
     info = segmentation_features()
     goal_info = {"dtype": "float32", "shape": (raw.env_state.shape[1],), "names": raw.env_state_names}
     columns = {key: (result.columns[key], info[key]) for key in SEGMENTATION_COLUMNS}
     columns[OBS_GOAL] = (raw.env_state[result.goal_index], goal_info)
+    if noisy_state:  # the tracker's view replaces the recorded object state
+        columns[OBS_ENV_STATE] = (raw.env_state, {**goal_info, "shape": tuple(goal_info["shape"])})
     return columns
 
 
@@ -570,6 +564,7 @@ def write_segmented(
     and the episode metadata. Image and video stats (sampled frames) are the input's.
     """
     every_column = {**numeric_columns(dataset), **columns}
+    input_stats = dict(dataset.meta.stats or {})  # not the stripped copy's below: LeRobot recomputes some of those
     replaced = [key for key in columns if key in dataset.meta.features]
     if replaced:
         # modify_features refuses to add a key the source has, even one it is told to remove.
@@ -582,7 +577,8 @@ def write_segmented(
         if replaced:
             shutil.rmtree(stripped, ignore_errors=True)
     per_episode = episode_stats(every_column, raw.offsets)
-    stats, rewritten = fresh_stats(dict(new.meta.stats or {}), aggregate_stats(per_episode), set(columns))
+    stats, rewritten = fresh_stats({**dict(new.meta.stats or {}), **input_stats}, aggregate_stats(per_episode),
+                                   set(columns))
     write_stats(stats, new.root)
     new.meta.stats = stats
     write_episode_stats(new.root, [{key: row[key] for key in rewritten} for row in per_episode], raw.episode_index)
@@ -737,13 +733,22 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--false-contact", type=float, default=0.0, metavar="P", help="make P %% of the interactions false contacts"
     )
-    parser.add_argument("--from-motion", action="store_true", help="derive contact from object motion")
     parser.add_argument(
-        "--motion-threshold",
+        "--from-motion",
+        action="store_true",
+        help="no contact sensor: take contact from the robot's state and the tracked object state (the "
+        "world's tracked_contact, docs/segmentation.md), not from the 'contact' column",
+    )
+    parser.add_argument(
+        "--object-noise-std",
         type=float,
-        default=MOTION_THRESHOLD,
-        help="object speed that counts as motion, in environment_state units per second (default "
-        f"{MOTION_THRESHOLD}: Block2D px/s, 10 %% of its speed cap; for the 3D worlds in m/s try 0.02)",
+        default=0.0,
+        metavar="S",
+        help="tracker noise: add Gaussian noise of std S (px in Block2D, m in 3D) to the recorded object "
+        "position before segmenting; the output holds the noisy state (and goals)",
+    )
+    parser.add_argument(
+        "--object-angle-noise-std", type=float, default=0.0, metavar="A", help="... and of std A (rad) to its orientation"
     )
     parser.add_argument("--push-to-hub", action="store_true", help="upload the result with LeRobot's push_to_hub")
     parser.add_argument("--private", action="store_true", help="create the Hub repo as private")
@@ -762,6 +767,9 @@ def resolve_paths(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     """
     if args.input is None and args.input_repo_id is None:
         parser.error("give --input DIR (a local dataset) or --input-repo-id ID (a Hub dataset)")
+    if args.object_noise_std < 0 or args.object_angle_noise_std < 0:
+        parser.error(f"--object-noise-std and --object-angle-noise-std are stds and must be >= 0, got "
+                     f"{args.object_noise_std} and {args.object_angle_noise_std}")
     if args.dilate_before < 0 or args.dilate_after < 0:
         parser.error(
             f"--dilate-before and --dilate-after count steps of the dilation window and must be >= 0, "
@@ -913,14 +921,18 @@ def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, outpu
     rng = np.random.default_rng(args.seed)
 
     transform_started = time.perf_counter()
-    if args.from_motion:
-        contact = motion_contact(raw.env_state, raw.offsets, args.motion_threshold, raw.env_state_names, raw.fps)
-    else:
-        contact = raw.contact
+    noisy = args.object_noise_std > 0 or args.object_angle_noise_std > 0
+    if noisy and dataset.meta.robot_type not in WORLDS:
+        raise SegmentationError(f"--object-noise-std needs the world's state layout, but this dataset's robot_type "
+                                f"{dataset.meta.robot_type!r} (meta/info.json) is none of {sorted(WORLDS)}")
+    if noisy:
+        raw.env_state = add_tracker_noise(raw.env_state, dataset.meta.robot_type, args.object_noise_std,
+                                          args.object_angle_noise_std, np.random.default_rng([args.seed, 1]))
+    contact = tracked_contact(raw, dataset.meta.robot_type) if args.from_motion else raw.contact
     contact, n_false = inject_false_contacts(contact, raw.offsets, args.false_contact, params, rng)
     result = segment(contact, raw.offsets, params, rng, args.goal_per_interaction)
-    check_interactions(result, raw.offsets, params, source="motion" if args.from_motion else "contact")
-    columns = output_features(result, raw)
+    check_interactions(result, raw.offsets, params, source="tracked" if args.from_motion else "contact")
+    columns = output_features(result, raw, noisy)
     transform_s = time.perf_counter() - transform_started
 
     if output.exists():  # a dataset or an empty folder, and --overwrite: checked by resolve_paths
@@ -951,7 +963,11 @@ def card_body(args: argparse.Namespace, input_repo_id: str, dataset: LeRobotData
               hub: bool = False) -> str:
     """What the transform did, for the dataset card; ``hub`` trains from the repo id (no local folder)."""
     root = "" if hub else f" --dataset.root={dataset.root}"
-    source = "object motion" if args.from_motion else "the recorded `contact` signal"
+    source = "the robot's state and the tracked object state (`--from-motion`)" if args.from_motion \
+        else "the recorded `contact` signal"
+    if args.object_noise_std or args.object_angle_noise_std:
+        source += (f", after adding tracker noise to the object state (std {args.object_noise_std:g} in position, "
+                   f"{args.object_angle_noise_std:g} rad in orientation)")
     return "\n".join([
         "## This dataset",
         f"Segmented play, made by `plato-segment` from `{input_repo_id}` using {source}: contact dilated over "

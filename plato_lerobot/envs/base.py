@@ -121,6 +121,14 @@ class PlayWorldEnv(gym.Env):
     def in_contact(self) -> bool:
         raise NotImplementedError
 
+    @classmethod
+    def tracked_contact(cls, agent_state: np.ndarray, object_state: np.ndarray, actions: np.ndarray,
+                        offsets: np.ndarray, fps: float) -> np.ndarray:
+        """``in_contact`` over a whole recording from what a robot without a contact sensor has: its own state,
+        its commands (the recorded actions) and the tracked object state (``plato-segment --from-motion``;
+        ``envs/tracking.py``): (N,) bools for (N, d) arrays and episode ``offsets``."""
+        raise NotImplementedError
+
     def _apply_action(self, action: np.ndarray) -> None:
         raise NotImplementedError
 

@@ -16,9 +16,10 @@ from plato_lerobot.envs.block2d_constants import (
     BLOCK_MASS_RANGE, BLOCK_MAX_SPEED, BLOCK_SIZE_RANGE, DAMPING, EGO_COLLISION_TYPE, EGO_FRICTION, EGO_SIZE,
     EXTRA_EVAL_STEPS, GOAL_ATTEMPTS, GRAB_THRESHOLD, GRAVITY, KP, LEDGES, MAX_SPEED, MAX_START_ANGLE,
     POSITION_TOLERANCE, RECOIL_IMPULSE, RELEASED_BLOCK_MASS, SETTLE_STEPS, START_CELLS, SUBSTEP, SUBSTEPS,
-    TETHER_MAX_FORCE, TETHER_REACH, WALL_FRICTION, WALL_RADIUS, WORLD_SIZE, box_corners, wrap_angle,
+    TETHER_MAX_FORCE, TETHER_REACH, WALL_FRICTION, WALL_RADIUS, WORLD_SIZE, box_corners, quad_gap, wrap_angle,
 )
 from plato_lerobot.envs.registry import WORLDS
+from plato_lerobot.envs.tracking import TrackingThresholds, smooth_within_episodes, speed_within_episodes
 
 _SPEC = WORLDS["block2d"]
 AGENT_POS_NAMES = list(_SPEC.agent_pos_names)
@@ -122,6 +123,9 @@ class Block2DEnv(PlayWorldEnv):
     AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES = AGENT_POS_NAMES, ENVIRONMENT_STATE_NAMES, ACTION_NAMES
     POSITION_TOLERANCE, ANGLE_TOLERANCE = POSITION_TOLERANCE, ANGLE_TOLERANCE
     EXTRA_EVAL_STEPS, GOAL_ATTEMPTS = EXTRA_EVAL_STEPS, GOAL_ATTEMPTS
+    # plato-segment --from-motion: the ego's flat faces touch the block only when the gap is ~0, and a still
+    # block is touched as often as a moving one (docs/segmentation.md, 'Without a contact sensor').
+    TRACKING = TrackingThresholds(window=3, near=1.5, speed=0.0)
 
     def __init__(
         self,
@@ -297,6 +301,18 @@ class Block2DEnv(PlayWorldEnv):
     def in_contact(self) -> bool:
         """Raw interaction bit: the ego touches the block or holds it by the tether."""
         return self.tether is not None or bool(self.ego_shape.shapes_collide(self.block_shape).points)
+
+    @classmethod
+    def tracked_contact(cls, agent_state: np.ndarray, object_state: np.ndarray, actions: np.ndarray,
+                        offsets: np.ndarray, fps: float) -> np.ndarray:
+        """Contact without the sensor: the ego holds the tether (its own state), or its square comes within
+        ``TRACKING.near`` px of the tracked block (rounded corners included), whose position is smoothed first."""
+        limits = cls.TRACKING
+        block_xy = smooth_within_episodes(object_state[:, 0:2], offsets, limits.window)
+        ego = box_corners(agent_state[:, 0:2], np.full((len(agent_state), 2), EGO_SIZE), np.zeros(len(agent_state)))
+        block = box_corners(block_xy, object_state[:, 6:8] + 2 * BLOCK_CORNER_RADIUS, object_state[:, 4])
+        moving = speed_within_episodes(block_xy, offsets, limits.span, fps) >= limits.speed
+        return (agent_state[:, 4] > 0.5) | ((quad_gap(ego, block) < limits.near) & moving)
 
     def _outside(self, obs: dict[str, np.ndarray]) -> bool:
         """Blow-up (besides NaN/inf, see the base): a body more than 10 px outside the box."""

@@ -60,7 +60,28 @@ def rotated_box_bounds(pos, size, angle) -> np.ndarray:
 
 
 def box_corners(pos, size, angle) -> np.ndarray:
-    half = np.asarray(size, dtype=float) / 2
-    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * half
-    c, s = np.cos(angle), np.sin(angle)
-    return corners @ np.array([[c, s], [-s, c]]) + np.asarray(pos, dtype=float)
+    """Corners (..., 4, 2) of boxes of ``size`` centred at ``pos``, turned by ``angle``: one box, or arrays of boxes."""
+    local = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * (np.asarray(size, dtype=float)[..., None, :] / 2)
+    c, s = np.cos(angle)[..., None], np.sin(angle)[..., None]
+    turned = np.stack([local[..., 0] * c - local[..., 1] * s, local[..., 0] * s + local[..., 1] * c], axis=-1)
+    return turned + np.asarray(pos, dtype=float)[..., None, :]
+
+
+def quad_gap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance between convex quadrilaterals ``a`` and ``b`` (N, 4, 2); 0 where they overlap.
+
+    Overlap by the separating-axis test on both quads' edge normals; otherwise the nearest
+    corner-to-edge distance, which is the distance of two disjoint convex polygons.
+    """
+    gap = np.full(len(a), np.inf)
+    overlap = np.ones(len(a), dtype=bool)
+    for p, q in ((a, b), (b, a)):
+        for j in range(4):
+            start, edge = q[:, j], q[:, (j + 1) % 4] - q[:, j]
+            along = np.clip(np.einsum("nkd,nd->nk", p - start[:, None], edge) / (edge * edge).sum(-1)[:, None], 0, 1)
+            nearest = start[:, None] + along[..., None] * edge[:, None]
+            gap = np.minimum(gap, np.linalg.norm(p - nearest, axis=-1).min(axis=1))
+            normal = np.stack([-edge[:, 1], edge[:, 0]], axis=-1)
+            pa, pb = np.einsum("nkd,nd->nk", a, normal), np.einsum("nkd,nd->nk", b, normal)
+            overlap &= (pa.max(1) >= pb.min(1)) & (pb.max(1) >= pa.min(1))
+    return np.where(overlap, 0.0, gap)

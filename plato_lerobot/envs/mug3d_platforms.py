@@ -106,6 +106,8 @@ class Mug3DPlatformsEnv(PandaTabletopEnv):
         self.yaw_range = yaw_range
         super().__init__(task, fixed_mass, randomize_robot_start, render_mode, render_size, gui, num_substeps)
 
+    tracked_parts = staticmethod(Mug.tracked_parts)
+
     def _make_object(self) -> Mug:
         return Mug(self.yaw_range)
 

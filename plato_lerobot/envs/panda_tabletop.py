@@ -41,12 +41,13 @@ from plato_lerobot.envs.panda.objects import *  # noqa: F403
 from plato_lerobot.envs.panda.robot import *  # noqa: F403
 from plato_lerobot.envs.panda.scene import *  # noqa: F403
 from plato_lerobot.envs.panda.objects import Box, ObjectStart, TabletopObject
-from plato_lerobot.envs.panda.robot import GRIPPER_CLOSED, REST_Q, PandaRobot
+from plato_lerobot.envs.panda.robot import FINGER_OPEN, GRIPPER_CLOSED, REST_Q, PandaRobot
 from plato_lerobot.envs.panda.scene import (
     FRAME_SKIP, NUM_SUBSTEPS, SETTLE_SIM_STEPS, START_SETTLE_STEPS, SURFACE_CENTER, TABLE_TOP_Z, Tabletop,
     quiet_stdout, set_engine_parameters,
 )
 from plato_lerobot.envs.registry import WORLDS
+from plato_lerobot.envs.tracking import GripperTrack, TrackingThresholds, euler_matrices, tracked_part_contact
 
 # --- Evaluation ('Evaluation') ------------------------------------------------------------
 POSITION_TOLERANCE = 0.025
@@ -97,6 +98,10 @@ class PandaTabletopEnv(PlayWorldEnv):
     POSITION_TOLERANCE, ANGLE_TOLERANCE = POSITION_TOLERANCE, ANGLE_TOLERANCE
     EXTRA_EVAL_STEPS, GOAL_ATTEMPTS = EXTRA_EVAL_STEPS, GOAL_ATTEMPTS
     GOAL_DEMO_STOPS_ON_BLOWUP = True
+    # plato-segment --from-motion (docs/segmentation.md, 'Without a contact sensor'): the hand pushes with its
+    # fingers and knuckles up to ~3 cm from the grasp target, and an object that moves slower than 4 cm/s is
+    # not being pushed; fingers that hold a part are within 4 mm of its width.
+    TRACKING = TrackingThresholds(window=5, near=0.03, speed=0.04, grasp_gap=0.005, grasp_margin=0.004)
     TASKS: dict[str, Task] = {}
     PLATFORMS = False
     START_FRACTION: float | None = None  # central part of the surface the object starts in (None: the tabletop's)
@@ -130,6 +135,9 @@ class PandaTabletopEnv(PlayWorldEnv):
         super().__init__(task, render_mode, render_size)
 
     # --- What stands on the table (the hooks a world with other objects or furniture overrides) ---
+    # The object's bounding boxes as a tracker sees them (the class of what ``_make_object`` returns).
+    tracked_parts = staticmethod(Box.tracked_parts)
+
     def _make_object(self) -> TabletopObject:
         """The world's object (called once, in ``__init__``)."""
         return Box()
@@ -266,6 +274,21 @@ class PandaTabletopEnv(PlayWorldEnv):
     def in_contact(self) -> bool:
         """Any contact between any robot link and the object, or the bodies ``_contact_bodies`` names (docs/reference.md, '3D contact')."""
         return any(self.bullet.getContactPoints(bodyA=self.robot.body, bodyB=body) for body in self._contact_bodies())
+
+    @classmethod
+    def tracked_contact(cls, agent_state: np.ndarray, object_state: np.ndarray, actions: np.ndarray,
+                        offsets: np.ndarray, fps: float) -> np.ndarray:
+        """Contact without the sensor: the hand grasps a tracked part, pushes one that moves, or presses on
+        furniture that does not give (``envs/tracking.py``). The finger contact entries of the state are not read."""
+        agent = agent_state.astype(np.float64)
+        robot = GripperTrack(
+            tool=agent[:, 0:3],  # the grasp target, between the finger pads
+            finger_axis=euler_matrices(agent[:, 3:6])[:, :, 1],  # the Franka fingers close along the hand's y
+            opening=2 * FINGER_OPEN * (1.0 - agent[:, 12] / GRIPPER_CLOSED),
+            command=np.asarray(actions, np.float64)[:, 0:3],
+            velocity=agent[:, 6:9],
+        )
+        return tracked_part_contact(robot, cls.tracked_parts(object_state), offsets, fps, cls.TRACKING)
 
     def _outside(self, obs: dict[str, np.ndarray]) -> bool:
         """Blow-up (besides NaN/inf, see the base): the object fell off the table or left the walls."""

@@ -132,6 +132,8 @@ class Playroom3DEnv(PandaTabletopEnv):
     def _make_scene(self) -> Desk:
         return Desk()
 
+    tracked_parts = staticmethod(Playroom.tracked_parts)
+
     def _make_object(self) -> Playroom:
         return Playroom(self._start_in)
 

@@ -17,6 +17,7 @@ import pybullet
 
 from plato_lerobot.envs.panda.geometry import euler_to_quat, quat_angle
 from plato_lerobot.envs.panda.scene import TABLE_TOP_Z
+from plato_lerobot.envs.tracking import TrackedPart, euler_matrices
 
 # --- The box ('3D object and robot start') ------------------------------------------------
 BOX_SIZE_RANGE = (0.025, 0.055)  # each side, m
@@ -72,6 +73,11 @@ class TabletopObject:
 
 class Box(TabletopObject):
     """A randomised box: side lengths, mass, yaw; ``environment_state`` is position, velocity, Euler, angular velocity, size."""
+
+    @staticmethod
+    def tracked_parts(states: np.ndarray) -> list[TrackedPart]:
+        """The box as a tracker sees it, per frame of ``states`` (N, 15): its pose and sides."""
+        return [TrackedPart(states[:, 0:3].astype(np.float64), euler_matrices(states[:, 6:9]), states[:, 12:15] / 2)]
 
     @staticmethod
     def draw_start(rng: np.random.Generator, low: np.ndarray, high: np.ndarray, fixed_mass: bool) -> BoxStart:
@@ -189,6 +195,20 @@ class Mug(TabletopObject):
         yaw = float(rng.uniform(*MUG_YAW_RANGES[self.yaw_range]))
         mass = RELEASED_MUG_MASS if fixed_mass else float(rng.uniform(*MUG_MASS_RANGE))
         return ObjectStart((float(xy[0]), float(xy[1]), float(TABLE_TOP_Z + 0.001)), yaw, (s, s, s), mass)
+
+    @staticmethod
+    def tracked_parts(states: np.ndarray) -> list[TrackedPart]:
+        """The mug as a tracker sees it, per frame of ``states`` (N, 15): the cup's and the handle's bounding boxes."""
+        s = states[:, 12:13].astype(np.float64)
+        rotation = euler_matrices(states[:, 6:9])
+        handle_y = ((MUG_RADIUS + HANDLE_REACH) / 2, (HANDLE_REACH - MUG_RADIUS) / 2)  # centre, half, x s
+        handle_z = ((HANDLE_BOTTOM[0] + HANDLE_TOP[1]) / 2, (HANDLE_TOP[1] - HANDLE_BOTTOM[0]) / 2)  # x height
+        boxes = (  # (centre, half) in the mug's frame, x s
+            ((0.0, 0.0, MUG_HEIGHT / 2), (MUG_RADIUS, MUG_RADIUS, MUG_HEIGHT / 2)),
+            ((0.0, handle_y[0], handle_z[0] * MUG_HEIGHT), (HANDLE_THICKNESS / 2, handle_y[1], handle_z[1] * MUG_HEIGHT)),
+        )
+        return [TrackedPart(states[:, 0:3] + np.einsum("nij,nj->ni", rotation, s * np.array(centre)), rotation,
+                            s * np.array(half)) for centre, half in boxes]
 
     def build(self, b, start: ObjectStart) -> int:
         self.bullet = b

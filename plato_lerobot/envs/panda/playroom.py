@@ -28,6 +28,7 @@ import pybullet
 from plato_lerobot.envs.panda.objects import MAX_START_TILT, Box, BoxStart
 from plato_lerobot.envs.panda.geometry import euler_to_quat, quat_angle
 from plato_lerobot.envs.panda.scene import TABLE_TOP_Z, static_box
+from plato_lerobot.envs.tracking import TrackedPart, TrackingThresholds, yaw_matrices
 
 # --- Desk ('Playroom3D': our procedural desk) ----------------------------------------------
 DESK_TOP_Z = TABLE_TOP_Z
@@ -82,6 +83,10 @@ SURFACE_Y = (CABINET_FRONT_Y, DESK_Y[1])  # the free desk top in front of the ca
 SURFACE_CENTER = np.array([np.mean(SURFACE_X), np.mean(SURFACE_Y), DESK_TOP_Z])
 SURFACE_BOUNDS = np.array([SURFACE_X[1] - SURFACE_X[0], SURFACE_Y[1] - SURFACE_Y[0]])
 START_FRACTION_LOW, START_FRACTION_HIGH = np.array([-0.6, -0.2]), np.array([0.0, 0.8])
+# plato-segment --from-motion (envs/tracking.py): the furniture's joint positions are exact (no smoothing); a
+# hand that presses on a drawer or a door which does not give touches it (a drawer held at its stop).
+FURNITURE_TRACKING = TrackingThresholds(window=1, near=0.03, speed=0.04, grasp_gap=0.005, grasp_margin=0.004,
+                                        held_near=0.06, held_error=0.02, held_speed=0.05)
 CARRY_SUBSTEPS = 20  # released: drawer contact this long (0.4 s) without the robot glues the block to the drawer
 FALL_MARGIN = 0.05
 
@@ -348,6 +353,37 @@ class Playroom:
     @staticmethod
     def position(state: np.ndarray) -> np.ndarray:
         return state[0:3]
+
+    @staticmethod
+    def tracked_parts(states: np.ndarray) -> list[TrackedPart]:
+        """The block, and the drawer's and the door's fronts and handle posts, per frame of ``states`` (N, 19):
+        the furniture follows the tracked joint positions."""
+        n = len(states)
+        drawer_q, door_q = states[:, DRAWER_Q].astype(np.float64), states[:, CABINET_Q].astype(np.float64)
+        front_y = drawer_front_y(drawer_q)
+        fixed = np.broadcast_to(np.eye(3), (n, 3, 3))
+        door_turn = yaw_matrices(door_q)
+
+        def drawer_part(y_from_front: float, z: float, half: tuple, limits) -> TrackedPart:
+            centre = np.stack([np.full(n, DRAWER_X), front_y + y_from_front, np.full(n, z)], axis=-1)
+            return TrackedPart(centre, fixed, np.tile(half, (n, 1)), limits)
+
+        def door_part(local: tuple, half: tuple, limits) -> TrackedPart:  # local (x, y, z) in the hinge frame
+            centre = HINGE + np.einsum("nij,j->ni", door_turn, np.array(local))
+            return TrackedPart(centre, door_turn, np.tile(half, (n, 1)), limits)
+
+        front_half = DRAWER_FRONT_HEIGHT / 2
+        door_half = CABINET_HEIGHT / 2 - DOOR_GAP
+        return [
+            *Box.tracked_parts(states),
+            drawer_part(-DRAWER_WALL / 2, DRAWER_BOTTOM_Z + front_half, (DRAWER_WIDTH / 2, DRAWER_WALL / 2, front_half),
+                        FURNITURE_TRACKING),
+            drawer_part(HANDLE_PROTRUSION / 2, DRAWER_HANDLE_Z, (HANDLE_WIDTH / 2, HANDLE_PROTRUSION / 2, HANDLE_HEIGHT / 2),
+                        FURNITURE_TRACKING),
+            door_part((0.0, DOOR_WIDTH / 2, door_half), (DOOR_THICKNESS / 2, DOOR_WIDTH / 2, door_half), FURNITURE_TRACKING),
+            door_part((DOOR_THICKNESS / 2 + HANDLE_PROTRUSION / 2, DOOR_WIDTH - DOOR_HANDLE_FROM_EDGE, CABINET_HEIGHT / 2),
+                      (HANDLE_PROTRUSION / 2, HANDLE_WIDTH / 2, HANDLE_HEIGHT / 2), FURNITURE_TRACKING),
+        ]
 
     @staticmethod
     def is_settled(state: np.ndarray) -> bool:

@@ -268,13 +268,18 @@ def test_scripted_play_plays_every_kind_with_contact():
     play = ScriptedPlay("playroom3d", np.random.default_rng(0))
     assert play.chain_length == prims.CHAIN_LENGTH
     contact = {kind: 0 for kind in prims.library.KINDS}
+    # The desk has no walls (released): a block pushed off it ends the episode. In recordings of seeds 7001 and
+    # 8001 (20 episodes each) 10 and 7 episodes ended so; what must not happen is a blow-up.
     for seed in range(8):
         obs, _ = env.reset(seed=seed)
         play.reset(obs)
         while (action := play.act(obs)) is not None:
             obs, _, _, truncated, info = env.step(action)
             contact[play.primitive.choice.kind] += info[F.INFO_CONTACT]
-            assert not truncated
+            if truncated:
+                assert np.all(np.isfinite(obs[F.ENV_ENVIRONMENT_STATE])), "a blow-up, not a fall"
+                assert obs[F.ENV_ENVIRONMENT_STATE][2] < room.DESK_TOP_Z, "ended early with the block on the desk"
+                break
         if all(contact.values()):
             break
     assert all(contact.values()), contact

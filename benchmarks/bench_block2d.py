@@ -2,7 +2,7 @@
 
     python benchmarks/bench_block2d.py [--seconds 10]
 
-Target (issue 2): at least 2,000 steps/s (200x real time) per core.
+Target: at least 2,000 steps/s (200x real time) per core.
 """
 
 from __future__ import annotations

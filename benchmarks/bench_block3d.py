@@ -2,7 +2,7 @@
 
     python benchmarks/bench_block3d.py [--seconds 20] [--resets 3] [--worlds block3d_flat,mug3d_platforms,playroom3d] [--tasks all]
 
-Any registered Panda world (``--worlds``; default the two block worlds). Target (issues 6 and 12): at least
+Any registered Panda world (``--worlds``; default the two block worlds). Target: at least
 100 env steps/s (10x real time) per core with the released physics.
 """
 

@@ -11,7 +11,7 @@ training log:
 
 The first log window is warm-up and is dropped. Then PLATO's ``select_action`` latency on one
 core, batch 1, over whole 20-step plan cycles (replans included), with and without the
-processors. Targets (issue 4): PLATO data <= 30 % of step time, PLATO samples/s >= ACT's,
+processors. Targets: PLATO data <= 30 % of step time, PLATO samples/s >= ACT's,
 select_action < 1 ms.
 
     python benchmarks/bench_train.py [--root SEGMENTED --repo-id ID] [--batch-size 256 --steps 30]

@@ -1,4 +1,4 @@
-"""Same-seed identity check for refactors of the worlds (issue 11, item 6).
+"""Same-seed identity check for refactors of the worlds.
 
 Records, with whatever code is on ``PYTHONPATH``, a small same-seed play dataset per world kind
 (``plato-record``), every task's goal demo after ``reset(seed)`` and a replay of it (every

@@ -16,12 +16,11 @@ a damaged parquet file, names the file and the fix after LeRobot's traceback
 the benchmark dies (``plato_lerobot/lifetime.py``).
 """
 
-import importlib
-
 import plato_lerobot  # noqa: F401  (registers the policy and env types)
 from plato_lerobot.datasets.ffmpeg import shorten_missing_ffmpeg
 from plato_lerobot.datasets.integrity import explain_unreadable_data_at_exit
 from plato_lerobot.lifetime import follow_parent_from_env
+from plato_lerobot.policies.common.exports import lazy_exports
 from plato_lerobot.policies.gc_act.configuration_gc_act import GCACTConfig
 from plato_lerobot.policies.gc_diffusion.configuration_gc_diffusion import GCDiffusionConfig
 from plato_lerobot.policies.play_gcbc.configuration_play_gcbc import PlayGCBCConfig
@@ -45,8 +44,4 @@ _POLICIES = {
 __all__ = ["PlatoConfig", "PlatoPreConfig", "PlatoRConfig", "PlayLMPConfig", "PlayGCBCConfig", "GCACTConfig",
            "GCDiffusionConfig", *_POLICIES]
 
-
-def __getattr__(name: str):
-    if name in _POLICIES:
-        return getattr(importlib.import_module(_POLICIES[name]), name)
-    raise AttributeError(f"module 'lerobot_policy_plato' has no attribute {name!r}")
+__getattr__ = lazy_exports(__name__, _POLICIES)

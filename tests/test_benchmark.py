@@ -1,4 +1,4 @@
-"""plato-benchmark (issue 5): the smoke preset end to end through the real commands, the results
+"""plato-benchmark: the smoke preset end to end through the real commands, the results
 files and plots, resuming, and the example script / notebook on the trained PLATO checkpoint."""
 
 from __future__ import annotations

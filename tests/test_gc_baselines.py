@@ -1,4 +1,4 @@
-"""Issue 13: goal-conditioned ACT / Diffusion Policy (gc_act, gc_diffusion), the noise options, and their
+"""Goal-conditioned ACT / Diffusion Policy (gc_act, gc_diffusion), the noise options, and their
 place in plato-benchmark and the example.
 
 Unit tests use LeRobot's own classes and our processor step directly; the end-to-end tests record a

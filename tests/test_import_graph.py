@@ -1,4 +1,4 @@
-"""The import graph of ``plato_lerobot/`` has no cycles (issue 11, item 3).
+"""The import graph of ``plato_lerobot/`` has no cycles.
 
 An ``ast`` walk over every module of the package collects its imports of package modules, at
 module level and inside functions alike (a lazy import still ties two modules together), and

@@ -30,6 +30,7 @@ def test_get_policy_class_finds_plato_after_registration(how):
 
 
 EXPORTS = """
+import importlib
 import sys
 import lerobot_policy_plato
 lazy = [m for m in sys.modules if m.startswith("plato_lerobot.policies") and ".modeling_" in m]
@@ -41,6 +42,12 @@ for name in ("plato", "plato_pre", "plato_r", "play_lmp", "play_gcbc", "gc_act",
     assert getattr(lerobot_policy_plato, policy.__name__) is policy, name
     assert getattr(lerobot_policy_plato, config.__name__) is config, name
     assert policy.__name__ in lerobot_policy_plato.__all__ and config.__name__ in lerobot_policy_plato.__all__
+    package = importlib.import_module(policy.__module__.rsplit(".", 1)[0])  # the type's own package, as LeRobot's
+    processors = importlib.import_module(policy.__module__.replace(".modeling_", ".processor_"))
+    factory = f"make_{name}_pre_post_processors"
+    assert getattr(package, policy.__name__) is policy and getattr(package, config.__name__) is config, name
+    assert getattr(package, factory) is getattr(processors, factory), name
+    assert {policy.__name__, config.__name__, factory} <= set(package.__all__), name
 print("exports ok")
 """
 

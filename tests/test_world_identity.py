@@ -1,4 +1,4 @@
-"""Same seeds, same worlds: digests of goal demos, their replays and scripted play, recorded before issue 11's refactor.
+"""Same seeds, same worlds: digests of goal demos, their replays and scripted play, recorded before a refactor of the worlds.
 
 The values below were computed with the code at 7b2369e (before the world base, the registry and the
 Panda split) by exactly these functions; a change that moves world code must keep them. The full
@@ -32,7 +32,7 @@ GOAL_DIGESTS = {  # (world, task) at seed 0 -> sha256 prefix of goal demo, reset
     ("block2d", "side_rotate"): ("d56981b80fcd31dc", "6adaad5545489cdd"),
     ("block3d_flat", "rotate_pos"): ("042532219adaf01d", "d4dfebbf1593357b"),
     ("block3d_platforms", "lift_left"): ("c3d45e2af1345bfc", "e12ed18f85fcc831"),
-    ("mug3d_platforms", "rotate_pos"): ("11c4bfadc3062bd3", "35b8fa9aa8c19bd2"),  # recorded when the world was added (issue 12)
+    ("mug3d_platforms", "rotate_pos"): ("11c4bfadc3062bd3", "35b8fa9aa8c19bd2"),  # recorded when the world was added
 }
 PLAY_DIGESTS = {"block2d": ("57991c43f90e9b39", 150), "block3d_flat": (("2d232068642dd17b", "ffe8bd681e50b285"), 60),
                 "mug3d_platforms": (("9096c7b490864908", "2e087c6e71d6e89a"), 60)}  # seed 3, steps

@@ -1,4 +1,4 @@
-"""``plato-benchmark``: the paper's comparison as one command (issue 5).
+"""``plato-benchmark``: the paper's comparison as one command.
 
 For a world: record scripted play (``plato-record``), segment it (``plato-segment``), train every
 method for every seed (``lerobot-train``), evaluate all tasks in one ``lerobot-eval`` call per run,

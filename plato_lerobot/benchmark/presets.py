@@ -1,12 +1,10 @@
 """Benchmark presets (budgets) and the paper's numbers to put side by side (docs/reference.md, 'Paper results').
 
-Measured on the shared 2-core development machine (OMP_NUM_THREADS=1): see the issue-5 note
-for the wall times of ``smoke`` and ``demo``. ``cpu`` (3 methods x 3 seeds, 3,000 steps x 16
-frames x 8 windows at lr 3e-3, chosen from the learning curve
-docs/results/block2d_cpu_learning_curve.png) took 31.7 minutes with ``--jobs 2`` on 2 cores
-(docs/results/block2d_cpu.md); in the 3D worlds it evaluates 10 episodes per task and seed and
-diagnoses 3 (WORLD_BUDGETS; Block3D-Flat: about 3.3 h, docs/results/block3d_flat_cpu.md); ``paper``
-is the paper's scale (15 h of scripted play, the configs' batch 1024 x 100k steps) for a GPU.
+``cpu`` (3 methods x 3 seeds, 3,000 steps x 16 frames x 8 windows at lr 3e-3) was chosen from the
+learning curve docs/results/block2d_cpu_learning_curve.png; in the 3D worlds it evaluates 10 episodes
+per task and seed and diagnoses 3 (WORLD_BUDGETS). Wall times per preset and world are in
+docs/benchmark.md and docs/results. ``paper`` is the paper's scale (15 h of scripted play, the
+configs' batch 1024 x 100k steps) for a GPU.
 """
 
 from __future__ import annotations

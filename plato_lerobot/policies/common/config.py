@@ -64,9 +64,9 @@ class PlayConfig(PreTrainedConfig):
         windows_per_frame: training windows drawn for each frame that LeRobot's DataLoader delivers;
             the networks see ``batch_size x windows_per_frame`` windows (the learning rate goes with
             that number). LeRobot loads every column of every frame of a batch while the policy only
-            uses the frames' indices as seeds, which costs 17-36 % of a step on one core at batch
-            128; ``--batch_size=16 --policy.windows_per_frame=8`` draws 128 windows per step for an
-            eighth of the loading (docs/training.md).
+            uses the frames' indices as seeds, which costs a large share of a CPU step;
+            ``--batch_size=16 --policy.windows_per_frame=8`` draws 128 windows per step for an
+            eighth of the loading (measured in docs/training.md).
         state_noise_std: std of Gaussian noise added to the normalised ``state_noise_keys`` of every
             training window (all its frames, the encoders' inputs included; the action targets never),
             in units of each entry's dataset std (MEAN_STD); 0 (default) disables it. Training only

@@ -28,7 +28,7 @@ class PlatoConfig(LatentPlanConfig):
             last frame, so goals include states during and right after contact (a lifted block in
             the air, as in the evaluation's goals); ``paper``: o_g drawn from the post-interaction
             region, at or after the interaction window's last frame, and shared by both windows.
-            Measured on Block2D (docs/notes.md, "Block2D results"): 54 % vs 40 % (Lift 55 % vs 5 %).
+            The released rule scored higher on Block2D (docs/notes.md, "Block2D results").
         pre_interaction_weight: alpha, weight of the pre-interaction L1 (the code's
             ``beta_init`` = 1).
         posterior_encodes_pre: PLATO-PRE ablation: the posterior reads tau^(-) then tau^(i).

@@ -7,9 +7,10 @@
 # (`plato_pre`, `plato_r`), `play_lmp`, `play_gcbc`, and LeRobot's ACT / Diffusion Policy with a
 # goal, `gc_act` / `gc_diffusion` (the latent plot is for the latent-plan methods only).
 #
-# `CHECKPOINT` is a local `pretrained_model` folder (e.g. the one `make demo` trains:
-# `outputs/demo/runs/plato/seed0/train/checkpoints/last/pretrained_model`) or a Hub id
-# (`user/plato_block2d`). Set it here or with the environment variable `PLATO_CHECKPOINT`.
+# `CHECKPOINT` is, by default, the PLATO that ships in `pretrained/block2d/plato` (seed 0 of the
+# benchmark's `cpu` preset, with its model card). It can be any local `pretrained_model` folder
+# (e.g. the one `make demo` trains: `outputs/demo/runs/plato/seed0/train/checkpoints/last/pretrained_model`)
+# or a Hub id (`user/plato_block2d`): set it here or with the environment variable `PLATO_CHECKPOINT`.
 # The policy type is read from the checkpoint's `config.json`; `PLATO_POLICY_TYPE` (e.g. `gc_act`)
 # states it instead, and a checkpoint of another type is refused.
 # This file is also a plain script (`python examples/pretrained_plato.py`), which the tests run;
@@ -34,7 +35,8 @@ import plato_lerobot  # noqa: F401  registers the policies, plato/Block2D-v0 and
 from plato_lerobot import features as F
 from plato_lerobot.policies.common.checkpoint_check import require_safe_checkpoint
 
-CHECKPOINT = os.environ.get("PLATO_CHECKPOINT", "outputs/demo/runs/plato/seed0/train/checkpoints/last/pretrained_model")
+SHIPPED = "pretrained/block2d/plato"  # from the repository's root; the notebook runs in examples/
+CHECKPOINT = os.environ.get("PLATO_CHECKPOINT", SHIPPED if Path(SHIPPED).exists() else f"../{SHIPPED}")
 POLICY_TYPE = os.environ.get("PLATO_POLICY_TYPE")  # None: the type in the checkpoint's config.json
 TASKS = os.environ.get("PLATO_TASKS", "push_left,push_right,lift,tip").split(",")
 EPISODES = int(os.environ.get("PLATO_EPISODES", "5"))

@@ -417,7 +417,7 @@ class RawPlay:
     action: np.ndarray | None  # ... its commands (--from-motion reads both)
     env_state: np.ndarray
     env_state_names: list[str] | None
-    contact: np.ndarray | None  # None when the dataset has no contact column
+    contact: np.ndarray | None  # the recorded sensor; None when the dataset has no contact column
     fps: float
 
 
@@ -434,7 +434,7 @@ def arrow_column(dataset: LeRobotDataset, key: str) -> np.ndarray:
 
 
 def read_raw_play(dataset: LeRobotDataset, from_motion: bool) -> RawPlay:
-    """Episode offsets, robot and object states and (unless ``from_motion``) the raw contact bit."""
+    """Episode offsets, robot and object states and the raw contact bit (required unless ``from_motion``)."""
     features = dataset.meta.features
     if OBS_ENV_STATE not in features:
         raise SegmentationError(f"dataset has no '{OBS_ENV_STATE}' column: goals cannot be drawn")
@@ -461,7 +461,7 @@ def read_raw_play(dataset: LeRobotDataset, from_motion: bool) -> RawPlay:
         action=arrow_column(dataset, ACTION).astype(np.float32, copy=False) if ACTION in features else None,
         env_state=arrow_column(dataset, OBS_ENV_STATE).astype(np.float32, copy=False),
         env_state_names=features[OBS_ENV_STATE].get("names"),
-        contact=None if from_motion else arrow_column(dataset, CONTACT).astype(bool).reshape(-1),
+        contact=arrow_column(dataset, CONTACT).astype(bool).reshape(-1) if CONTACT in features else None,
         fps=float(dataset.meta.fps),
     )
 

@@ -112,15 +112,26 @@ def test_ablation_retrains_with_the_flags_and_tables_both(smoke):
     assert refused.returncode != 0 and "only --policy.* flags" in refused.stderr
 
 
-def test_example_script_runs_on_the_checkpoint(smoke, tmp_path):
-    out, _ = smoke
-    checkpoint = out / "runs" / "plato" / "seed0" / "train" / "checkpoints" / "last" / "pretrained_model"
-    stdout = run([sys.executable, str(REPO / "examples" / "pretrained_plato.py")], env={
-        "PLATO_CHECKPOINT": str(checkpoint), "PLATO_TASKS": "push_left,lift", "PLATO_EPISODES": "1",
-        "PLATO_EXAMPLE_OUT": str(tmp_path)})
-    assert "push_left    success" in stdout and "lift         success" in stdout
+def test_the_example_loads_the_shipped_plato_with_no_arguments(tmp_path):
+    """A fresh clone's `python examples/pretrained_plato.py` rolls out the PLATO in pretrained/block2d/plato."""
+    env = {key: value for key, value in os.environ.items() if key != "PLATO_CHECKPOINT"}
+    done = subprocess.run([sys.executable, str(REPO / "examples" / "pretrained_plato.py")], capture_output=True,
+                          text=True, timeout=900, cwd=REPO, env={**env, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1",
+                          "PLATO_TASKS": "push_left,lift", "PLATO_EPISODES": "1", "PLATO_EXAMPLE_OUT": str(tmp_path)})
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "plato:" in done.stdout and "push_left    success" in done.stdout and "lift         success" in done.stdout
     assert (tmp_path / "push_left.gif").read_bytes()[:4] == b"GIF8"
     assert (tmp_path / "prior_latents.png").read_bytes()[:8] == PNG
+
+
+@pytest.mark.parametrize("world", ["block2d", "block3d_flat"])
+def test_shipped_checkpoints_are_small_and_say_how_they_score(world):
+    folder = REPO / "pretrained" / world / "plato"
+    names = {path.name for path in folder.iterdir()}
+    assert {"config.json", "model.safetensors", "README.md"} <= names and "train_config.json" not in names
+    assert sum(path.stat().st_size for path in folder.iterdir()) < 5e6  # weights and processors, no optimiser state
+    card = (folder / "README.md").read_text()
+    assert f"plato-benchmark --world {world} --preset cpu" in card and "| **all** |" in card
 
 
 def test_diagnose_reports_prior_and_posterior_rollouts(smoke, tmp_path):

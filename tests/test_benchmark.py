@@ -43,7 +43,7 @@ def run(args: list[str], env: dict | None = None, timeout: int = 900) -> str:
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "smoke"
-    stdout = run([*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out)])
+    stdout = run([*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--jobs", "2"])
     return out, stdout
 
 
@@ -349,12 +349,12 @@ def test_a_rerun_with_other_settings_refuses_naming_each_difference(smoke, tmp_p
     assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before, "nothing replaced"
 
 
-@pytest.mark.parametrize(("flag", "difference"), [(["--segmentation", "motion"], "segmentation 'contact' (this run: 'motion')"),
-                                                (["--false-contact", "4"], "false_contact 0.0 (this run: 4.0)")])
-def test_a_rerun_with_another_segmentation_refuses(smoke, tmp_path, flag, difference):
+def test_a_rerun_with_another_segmentation_refuses(smoke, tmp_path):
     out, command = smoke_copy(smoke, tmp_path)
-    done = subprocess.run([*command, *flag], capture_output=True, text=True, cwd=REPO)
-    assert done.returncode == 1 and difference in done.stderr and "another --output" in done.stderr
+    done = subprocess.run([*command, "--segmentation", "motion", "--false-contact", "4"], capture_output=True,
+                          text=True, cwd=REPO)
+    assert done.returncode == 1 and "another --output" in done.stderr
+    assert "segmentation 'contact' (this run: 'motion')" in done.stderr and "false_contact 0.0 (this run: 4.0)" in done.stderr
     made = json.loads((out / "data" / "play_segmented.done.json").read_text())
     assert made["segmentation"] == "contact" and made["false_contact"] == 0.0
 

@@ -501,7 +501,7 @@ def output_features(result: Segmentation, raw: RawPlay, noisy_state: bool = Fals
     columns = {key: (result.columns[key], info[key]) for key in SEGMENTATION_COLUMNS}
     columns[OBS_GOAL] = (raw.env_state[result.goal_index], goal_info)
     if noisy_state:  # the tracker's view replaces the recorded object state
-        columns[OBS_ENV_STATE] = (raw.env_state, {**goal_info, "shape": tuple(goal_info["shape"])})
+        columns[OBS_ENV_STATE] = (raw.env_state, goal_info)
     return columns
 
 

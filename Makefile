@@ -7,7 +7,7 @@ export HF_HUB_OFFLINE ?= 1
 # A hint, never a failure: without FFmpeg's libraries LeRobot decodes video with PyAV (see README.md, "FFmpeg").
 FFMPEG_HINT = @command -v ffmpeg >/dev/null 2>&1 || echo "note: ffmpeg is not on PATH; LeRobot's torchcodec video decoding needs it (Debian/Ubuntu: sudo apt-get install ffmpeg), see README.md 'FFmpeg'"
 
-.PHONY: install demo test test-all bench clean
+.PHONY: install demo lint format test test-all bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,15 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(FFMPEG_HINT)
 	$(BIN)/plato-demo
+
+# LeRobot's ruff rules and formatter (pyproject.toml); `make format` applies them, `make lint` checks them.
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP)
+	$(BIN)/ruff check --fix .
+	$(BIN)/ruff format .
 
 test: $(STAMP)
 	$(FFMPEG_HINT)

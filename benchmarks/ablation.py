@@ -48,10 +48,17 @@ def largest_logged_kl(bench: Benchmark, key: RunKey) -> float | None:
 def train_and_evaluate(bench: Benchmark, key: RunKey, dataset) -> dict:
     trained = bench.train(key, dataset)
     evaluated = bench.evaluate(key)
-    return {"method": key.method, "variant": key.variant or "benchmark", "seed": key.seed, "success": evaluated["overall_success"],
-            "tasks": {task: value["success"] for task, value in evaluated["tasks"].items()},
-            "n_episodes": sum(value["n_episodes"] for value in evaluated["tasks"].values()),
-            "final_l1": trained.get("final_l1"), "train_s": trained["train_s"], "max_kl": largest_logged_kl(bench, key)}
+    return {
+        "method": key.method,
+        "variant": key.variant or "benchmark",
+        "seed": key.seed,
+        "success": evaluated["overall_success"],
+        "tasks": {task: value["success"] for task, value in evaluated["tasks"].items()},
+        "n_episodes": sum(value["n_episodes"] for value in evaluated["tasks"].values()),
+        "final_l1": trained.get("final_l1"),
+        "train_s": trained["train_s"],
+        "max_kl": largest_logged_kl(bench, key),
+    }
 
 
 def committed_rows(path: Path, method: str, seeds: list[int]) -> list[dict]:
@@ -68,9 +75,20 @@ def committed_rows(path: Path, method: str, seeds: list[int]) -> list[dict]:
         at = row["seeds"].index(seed)
         tasks = {task: cell["per_seed"][at] / 100.0 for task, cell in row["tasks"].items()}
         per_task = row["tasks"][next(iter(tasks))]["n_episodes"] // len(row["seeds"])
-        rows.append({"method": method, "variant": "benchmark", "seed": seed, "success": float(np.mean(list(tasks.values()))),
-                     "tasks": tasks, "n_episodes": per_task * len(tasks), "final_l1": None, "train_s": None,
-                     "max_kl": None, "source": str(path)})
+        rows.append(
+            {
+                "method": method,
+                "variant": "benchmark",
+                "seed": seed,
+                "success": float(np.mean(list(tasks.values()))),
+                "tasks": tasks,
+                "n_episodes": per_task * len(tasks),
+                "final_l1": None,
+                "train_s": None,
+                "max_kl": None,
+                "source": str(path),
+            }
+        )
     return rows
 
 
@@ -78,26 +96,38 @@ def write_table(rows: list[dict], bench: Benchmark, method: str, name: str, flag
     """The markdown section of one method: its benchmark rows and variant rows, per seed."""
     tasks = world_tasks(bench.world)
     source = {r["source"] for r in rows if r.get("source")}
-    lines = [f"## {METHOD_NAMES.get(method, method)}", "",
-             f"The benchmark's runs against the same runs trained with {' '.join(f'`{f}`' for f in flags)}: "
-             + ("same budget and seeds" if source else "same play, budget and seeds")
-             + f", {rows[-1]['n_episodes']} `lerobot-eval` episodes per run. Success %."
-             + (f" Benchmark rows from `{source.pop()}` (the same play only where the copy-baseline L1 agrees)."
-                if source else ""), "",
-             "| run | seed | " + " | ".join(tasks) + " | avg | final L1 | largest logged KL |",
-             "|---|---|" + "---|" * (len(tasks) + 3)]
+    lines = [
+        f"## {METHOD_NAMES.get(method, method)}",
+        "",
+        f"The benchmark's runs against the same runs trained with {' '.join(f'`{f}`' for f in flags)}: "
+        + ("same budget and seeds" if source else "same play, budget and seeds")
+        + f", {rows[-1]['n_episodes']} `lerobot-eval` episodes per run. Success %."
+        + (
+            f" Benchmark rows from `{source.pop()}` (the same play only where the copy-baseline L1 agrees)."
+            if source
+            else ""
+        ),
+        "",
+        "| run | seed | " + " | ".join(tasks) + " | avg | final L1 | largest logged KL |",
+        "|---|---|" + "---|" * (len(tasks) + 3),
+    ]
     for row in rows:
         kl = "-" if row["max_kl"] is None else f"{row['max_kl']:.3g}"
         l1 = "-" if row["final_l1"] is None else f"{row['final_l1']:.3f}"
-        lines.append(f"| {row['variant']} | {row['seed']} | " + " | ".join(f"{100 * row['tasks'][t]:.0f}" for t in tasks)
-                     + f" | {100 * row['success']:.1f} | {l1} | {kl} |")
+        lines.append(
+            f"| {row['variant']} | {row['seed']} | "
+            + " | ".join(f"{100 * row['tasks'][t]:.0f}" for t in tasks)
+            + f" | {100 * row['success']:.1f} | {l1} | {kl} |"
+        )
     lines.append("")
     for variant in dict.fromkeys(r["variant"] for r in rows):
         mine = [r for r in rows if r["variant"] == variant]
         spikes = sum(r["max_kl"] is not None and r["max_kl"] > SPIKE for r in mine)
         logged = sum(r["max_kl"] is not None for r in mine)
-        lines.append(f"- {variant}: {100 * np.mean([r['success'] for r in mine]):.1f} % over seeds "
-                     f"{[r['seed'] for r in mine]}; KL spikes (> {SPIKE:.0e}) in {spikes} of {logged} logged runs.")
+        lines.append(
+            f"- {variant}: {100 * np.mean([r['success'] for r in mine]):.1f} % over seeds "
+            f"{[r['seed'] for r in mine]}; KL spikes (> {SPIKE:.0e}) in {spikes} of {logged} logged runs."
+        )
     return lines + [""]
 
 
@@ -107,33 +137,59 @@ def main() -> None:
     parser.add_argument("--method", nargs="+", default=["plato"], help="one or more methods (one pool of jobs)")
     parser.add_argument("--seeds", type=int, nargs="+", help="default: the benchmark's")
     parser.add_argument("--name", required=True, help="the variant's name (its runs: runs/<method>+<name>)")
-    parser.add_argument("--flags", action="append", required=True,
-                        help="a --policy.* flag of the variant, as --flags=--policy.x=v; repeat for more")
-    parser.add_argument("--baseline-from", type=Path, metavar="RESULTS_JSON",
-                        help="read the benchmark's rows from this committed results.json instead of retraining them")
+    parser.add_argument(
+        "--flags",
+        action="append",
+        required=True,
+        help="a --policy.* flag of the variant, as --flags=--policy.x=v; repeat for more",
+    )
+    parser.add_argument(
+        "--baseline-from",
+        type=Path,
+        metavar="RESULTS_JSON",
+        help="read the benchmark's rows from this committed results.json instead of retraining them",
+    )
     parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", args.name):
         raise SystemExit(f"--name {args.name!r}: use letters, digits, '_', '.' or '-' (it names a folder).")
     if bad := [f for f in args.flags if not f.startswith("--policy.")]:
-        raise SystemExit(f"--flags {bad}: only --policy.* flags change what a method learns; pass each as --flags=--policy.x=v.")
+        raise SystemExit(
+            f"--flags {bad}: only --policy.* flags change what a method learns; pass each as --flags=--policy.x=v."
+        )
     bench = load_benchmark(args.benchmark)
     if args.baseline_from is None and (absent := [m for m in args.method if m not in bench.preset.methods]):
-        raise SystemExit(f"{absent} not in this benchmark's methods {list(bench.preset.methods)}: its runs are the "
-                         "baseline (or give --baseline-from a results.json that has them).")
+        raise SystemExit(
+            f"{absent} not in this benchmark's methods {list(bench.preset.methods)}: its runs are the "
+            "baseline (or give --baseline-from a results.json that has them)."
+        )
     seeds = args.seeds or list(bench.preset.seeds)
     committed = {m: committed_rows(args.baseline_from, m, seeds) for m in args.method} if args.baseline_from else {}
     dataset = bench.play_data("play", bench.preset.hours_of_play, seed=0)  # recorded by the benchmark: kept
-    keys = [key for seed in seeds for method in args.method
-            for key in ([] if committed else [RunKey(method, seed)]) + [RunKey(method, seed, args.name, tuple(args.flags))]]
+    keys = [
+        key
+        for seed in seeds
+        for method in args.method
+        for key in ([] if committed else [RunKey(method, seed)]) + [RunKey(method, seed, args.name, tuple(args.flags))]
+    ]
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         trained = list(pool.map(lambda key: train_and_evaluate(bench, key, dataset), keys))
     rows = [*(row for method_rows in committed.values() for row in method_rows), *trained]
-    by_method = {m: sorted((r for r in rows if r["method"] == m), key=lambda r: (r["seed"], r["variant"] != "benchmark"))
-                 for m in args.method}
-    write_json(args.benchmark / f"ablation_{args.name}.json",
-               {"world": bench.world, "methods": args.method, "name": args.name, "flags": args.flags,
-                "baseline_from": str(args.baseline_from) if args.baseline_from else None, "rows": rows})
+    by_method = {
+        m: sorted((r for r in rows if r["method"] == m), key=lambda r: (r["seed"], r["variant"] != "benchmark"))
+        for m in args.method
+    }
+    write_json(
+        args.benchmark / f"ablation_{args.name}.json",
+        {
+            "world": bench.world,
+            "methods": args.method,
+            "name": args.name,
+            "flags": args.flags,
+            "baseline_from": str(args.baseline_from) if args.baseline_from else None,
+            "rows": rows,
+        },
+    )
     lines = [f"# Ablation `{args.name}` on {bench.world}, preset {bench.preset.name}", ""]
     for method, method_rows in by_method.items():
         lines += write_table(method_rows, bench, method, args.name, args.flags)

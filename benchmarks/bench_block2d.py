@@ -11,7 +11,8 @@ import argparse
 import time
 
 from play_timing import time_scripted_play
-from plato_lerobot.envs.block2d import TASKS, Block2DEnv
+
+from plato_lerobot.worlds.block2d.env import TASKS, Block2DEnv
 
 
 def free_play_steps_per_second(seconds: float) -> tuple[float, float]:

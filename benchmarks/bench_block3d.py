@@ -12,8 +12,9 @@ import argparse
 import time
 
 from play_timing import time_scripted_play
-from plato_lerobot.envs import panda_tabletop as base
-from plato_lerobot.envs.registry import load, world as world_spec
+
+from plato_lerobot.worlds.panda import tabletop as base
+from plato_lerobot.worlds.registry import load, world as world_spec
 
 
 class Timed:
@@ -44,9 +45,18 @@ def play_steps_per_second(cls, world: str, seconds: float, substeps: int) -> dic
     cpu = time.process_time()
     t = time_scripted_play(env, world, seconds)
     cpu = time.process_time() - cpu
-    return {"with_play": t.with_play, "env_only": t.env_only, "per_cpu_second": t.steps / cpu, "cpu_share": cpu / t.total, "sim_ms": 1e3 * timer.sim / t.steps,
-            "control_ms": 1e3 * timer.control / t.steps, "step_ms": 1e3 * t.step_time / t.steps,
-            "reset_ms": 1e3 * t.reset_time / t.episodes, "episodes": t.episodes, "steps": t.steps}
+    return {
+        "with_play": t.with_play,
+        "env_only": t.env_only,
+        "per_cpu_second": t.steps / cpu,
+        "cpu_share": cpu / t.total,
+        "sim_ms": 1e3 * timer.sim / t.steps,
+        "control_ms": 1e3 * timer.control / t.steps,
+        "step_ms": 1e3 * t.step_time / t.steps,
+        "reset_ms": 1e3 * t.reset_time / t.episodes,
+        "episodes": t.episodes,
+        "steps": t.steps,
+    }
 
 
 def task_resets_per_second(cls, task: str, resets: int, substeps: int) -> tuple[float, float]:
@@ -65,7 +75,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--resets", type=int, default=3)
-    parser.add_argument("--substeps", type=int, default=base.NUM_SUBSTEPS, help="pybullet substeps (the released code: 40)")
+    parser.add_argument(
+        "--substeps", type=int, default=base.NUM_SUBSTEPS, help="pybullet substeps (the released code: 40)"
+    )
     parser.add_argument("--worlds", default="block3d_flat,block3d_platforms", help="comma-separated registry names")
     parser.add_argument("--tasks", default="all", help="task resets to time: comma-separated, 'all' or 'none'")
     args = parser.parse_args()
@@ -74,11 +86,15 @@ def main() -> None:
         if not issubclass(cls, base.PandaTabletopEnv):
             raise SystemExit(f"{world} is not a Panda world")
         r = play_steps_per_second(cls, world, args.seconds, args.substeps)
-        print(f"{world} play: {r['with_play']:.0f} steps/s with the demonstrator and resets, {r['env_only']:.0f} steps/s "
-              f"env.step alone ({r['steps']} steps, {r['episodes']} episodes); {r['per_cpu_second']:.0f} steps per CPU "
-              f"second with play and resets (this process got {100 * r['cpu_share']:.0f} % of a core)")
-        print(f"  per env step {r['step_ms']:.1f} ms = stepSimulation x5 {r['sim_ms']:.1f} ms + OSC x5 {r['control_ms']:.1f} ms "
-              f"+ obs/P-law {r['step_ms'] - r['sim_ms'] - r['control_ms']:.1f} ms; free-play reset {r['reset_ms']:.0f} ms")
+        print(
+            f"{world} play: {r['with_play']:.0f} steps/s with the demonstrator and resets, {r['env_only']:.0f} steps/s "
+            f"env.step alone ({r['steps']} steps, {r['episodes']} episodes); {r['per_cpu_second']:.0f} steps per CPU "
+            f"second with play and resets (this process got {100 * r['cpu_share']:.0f} % of a core)"
+        )
+        print(
+            f"  per env step {r['step_ms']:.1f} ms = stepSimulation x5 {r['sim_ms']:.1f} ms + OSC x5 {r['control_ms']:.1f} ms "
+            f"+ obs/P-law {r['step_ms'] - r['sim_ms'] - r['control_ms']:.1f} ms; free-play reset {r['reset_ms']:.0f} ms"
+        )
         tasks = [] if args.tasks == "none" else list(cls.TASKS) if args.tasks == "all" else args.tasks.split(",")
         for task in tasks:
             resets, steps = task_resets_per_second(cls, task, args.resets, args.substeps)

@@ -67,9 +67,11 @@ def main() -> None:
     print(f"{frames} frames in {args.episodes} episodes, per writer")
     for name, t in totals.items():
         embed = f" ({embed_seconds[0] / t['save']:.0%} of it in embed_images)" if name.startswith("LeRobot") else ""
-        print(f"{name}:\n  play (world + demonstrator + add_frame): {frames / t['play']:,.0f} frames/s\n"
-              f"  save: {frames / t['save']:,.0f} frames/s{embed}\n"
-              f"  end to end: {frames / (t['play'] + t['save']):,.0f} frames/s")
+        print(
+            f"{name}:\n  play (world + demonstrator + add_frame): {frames / t['play']:,.0f} frames/s\n"
+            f"  save: {frames / t['save']:,.0f} frames/s{embed}\n"
+            f"  end to end: {frames / (t['play'] + t['save']):,.0f} frames/s"
+        )
 
 
 if __name__ == "__main__":

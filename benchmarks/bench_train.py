@@ -31,7 +31,9 @@ import time
 from pathlib import Path
 
 BIN = Path(sys.executable).parent
-LOG_LINE = re.compile(r"step:\S+ .*?updt_s:(?P<updt>[\d.]+) data_s:(?P<data>[\d.]+).*?(?:sample_s:(?P<sample>[\d.]+))?$")
+LOG_LINE = re.compile(
+    r"step:\S+ .*?updt_s:(?P<updt>[\d.]+) data_s:(?P<data>[\d.]+).*?(?:sample_s:(?P<sample>[\d.]+))?$"
+)
 
 
 def run(args: list[str], env: dict) -> str:
@@ -43,42 +45,91 @@ def run(args: list[str], env: dict) -> str:
 
 def make_dataset(folder: Path, episodes: int, env: dict) -> tuple[Path, str]:
     raw, segmented = folder / "raw", folder / "segmented"
-    run([sys.executable, "-m", "plato_lerobot.datasets.record", "--world", "block2d", "--episodes", str(episodes),
-         "--root", str(raw), "--repo-id", "local/bench_raw", "--seed", "0"], env)
-    run([sys.executable, "-m", "plato_lerobot.datasets.segment", "--input", str(raw), "--input-repo-id",
-         "local/bench_raw", "--output", str(segmented), "--output-repo-id", "local/bench_segmented"], env)
+    run(
+        [
+            sys.executable,
+            "-m",
+            "plato_lerobot.datasets.record",
+            "--world",
+            "block2d",
+            "--episodes",
+            str(episodes),
+            "--root",
+            str(raw),
+            "--repo-id",
+            "local/bench_raw",
+            "--seed",
+            "0",
+        ],
+        env,
+    )
+    run(
+        [
+            sys.executable,
+            "-m",
+            "plato_lerobot.datasets.segment",
+            "--input",
+            str(raw),
+            "--input-repo-id",
+            "local/bench_raw",
+            "--output",
+            str(segmented),
+            "--output-repo-id",
+            "local/bench_segmented",
+        ],
+        env,
+    )
     return segmented, "local/bench_segmented"
 
 
 def train(policy: str, root: Path, repo_id: str, out: Path, args, env: dict) -> dict[str, float]:
-    log = run([
-        str(BIN / "lerobot-train"), f"--policy.type={policy}", f"--dataset.repo_id={repo_id}",
-        f"--dataset.root={root}", f"--policy.device={args.device}", "--policy.push_to_hub=false",
-        f"--batch_size={args.batch_size}", f"--steps={args.steps}", f"--save_freq={args.steps}",
-        f"--log_freq={args.log_freq}", f"--num_workers={args.num_workers}", f"--output_dir={out}",
-    ], env)
+    log = run(
+        [
+            str(BIN / "lerobot-train"),
+            f"--policy.type={policy}",
+            f"--dataset.repo_id={repo_id}",
+            f"--dataset.root={root}",
+            f"--policy.device={args.device}",
+            "--policy.push_to_hub=false",
+            f"--batch_size={args.batch_size}",
+            f"--steps={args.steps}",
+            f"--save_freq={args.steps}",
+            f"--log_freq={args.log_freq}",
+            f"--num_workers={args.num_workers}",
+            f"--output_dir={out}",
+        ],
+        env,
+    )
     windows = [m for line in log.splitlines() if (m := LOG_LINE.search(line))][1:]  # drop warm-up
     if not windows:
         raise RuntimeError(f"no training log lines for {policy}:\n{log[-2000:]}")
     mean = lambda key: sum(float(m[key] or 0.0) for m in windows) / len(windows)  # noqa: E731
     data, update, sample = mean("data"), mean("updt"), mean("sample")
     step = data + update
-    return {"data_s": data + sample, "compute_s": update - sample, "step_s": step,
-            "data_fraction": (data + sample) / step, "samples_per_s": args.batch_size / step}
+    return {
+        "data_s": data + sample,
+        "compute_s": update - sample,
+        "step_s": step,
+        "data_fraction": (data + sample) / step,
+        "samples_per_s": args.batch_size / step,
+    }
 
 
 def select_action_latency(model: Path, steps: int = 2000) -> tuple[float, float]:
     """Mean microseconds per step of the policy alone and of pre-processor + policy + post-processor."""
     import torch
+    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
     import lerobot_policy_plato  # noqa: F401
-    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
     torch.set_num_threads(1)
     policy = get_policy_class("plato").from_pretrained(model)
     pre, post = make_pre_post_processors(policy.config, pretrained_path=str(model))
-    raw = {"observation.state": torch.randn(1, 5), "observation.environment_state": torch.randn(1, 8),
-           "observation.goal": torch.randn(1, 8)}
+    raw = {
+        "observation.state": torch.randn(1, 5),
+        "observation.environment_state": torch.randn(1, 8),
+        "observation.goal": torch.randn(1, 8),
+    }
     batch = pre(dict(raw))
     timings = []
     for full in (False, True):
@@ -117,8 +168,10 @@ def main() -> None:
     print(f"batch {args.batch_size}, {args.steps} steps, device {args.device}, OMP_NUM_THREADS={args.threads}")
     print(f"{'policy':8} {'step s':>8} {'data s':>8} {'compute s':>10} {'data %':>7} {'samples/s':>10}")
     for policy, r in results.items():
-        print(f"{policy:8} {r['step_s']:8.3f} {r['data_s']:8.3f} {r['compute_s']:10.3f} "
-              f"{100 * r['data_fraction']:6.1f}% {r['samples_per_s']:10.0f}")
+        print(
+            f"{policy:8} {r['step_s']:8.3f} {r['data_s']:8.3f} {r['compute_s']:10.3f} "
+            f"{100 * r['data_fraction']:6.1f}% {r['samples_per_s']:10.0f}"
+        )
     print(f"PLATO / ACT samples/s: {results['plato']['samples_per_s'] / results['act']['samples_per_s']:.2f}")
     print(f"PLATO select_action, 1 core, batch 1: {policy_us:.0f} us (policy), {pipeline_us:.0f} us (with processors)")
 

@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 import plato_lerobot  # noqa: F401  (registers the gym ids)
 from plato_lerobot import features as F
-from plato_lerobot.envs.registry import WORLDS, world
+from plato_lerobot.worlds.registry import WORLDS, world
 
 FIRST_EVAL_SEED = 100_000  # plato-benchmark evaluates training seed k on seeds 100000 + k onwards
 
@@ -51,8 +51,13 @@ def measure(world_name: str, task: str, seeds: list[int], out: Path) -> None:
     with out.open("a") as handle:
         for seed in tqdm(seeds, desc=f"{world_name} {task}", leave=False):
             started = time.perf_counter()
-            row = {"world": world_name, "task": task, "seed": seed, **do_nothing(env, seed),
-                   "seconds": round(time.perf_counter() - started, 3)}
+            row = {
+                "world": world_name,
+                "task": task,
+                "seed": seed,
+                **do_nothing(env, seed),
+                "seconds": round(time.perf_counter() - started, 3),
+            }
             handle.write(json.dumps(row) + "\n")
             handle.flush()
     env.close()
@@ -78,11 +83,16 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     tasks = args.tasks or list(world(args.world).tasks())
     done = gather(args.out)
-    work = {task: [s for s in range(args.first_seed, args.first_seed + args.seeds) if (args.world, task, s) not in done]
-            for task in tasks}
+    work = {
+        task: [s for s in range(args.first_seed, args.first_seed + args.seeds) if (args.world, task, s) not in done]
+        for task in tasks
+    }
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:  # one part file per task: no interleaved lines
-        futures = [pool.submit(measure, args.world, task, seeds, args.out.with_name(f"{args.out.stem}.{task}.part"))
-                   for task, seeds in work.items() if seeds]
+        futures = [
+            pool.submit(measure, args.world, task, seeds, args.out.with_name(f"{args.out.stem}.{task}.part"))
+            for task, seeds in work.items()
+            if seeds
+        ]
         for future in futures:
             future.result()
     gather(args.out)
@@ -96,9 +106,11 @@ def summarise(*paths: Path) -> None:
     print("|---|---|---|---|---|---|---|")
     for key in dict.fromkeys((r["world"], r["task"]) for r in rows):
         mine = [r for r in rows if (r["world"], r["task"]) == key]
-        count = lambda field, value=True: sum(r[field] is value for r in mine)  # noqa: E731
-        print(f"| {key[0]} | {key[1]} | {len(mine)} | {count('idle_success')} | {count('start_in_contact')} | "
-              f"{count('start_at_rest', False)} | {sum(r['seconds'] for r in mine) / len(mine):.2f} |")
+        count = lambda field, value=True, mine=mine: sum(r[field] is value for r in mine)  # noqa: E731
+        print(
+            f"| {key[0]} | {key[1]} | {len(mine)} | {count('idle_success')} | {count('start_in_contact')} | "
+            f"{count('start_at_rest', False)} | {sum(r['seconds'] for r in mine) / len(mine):.2f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -21,20 +21,23 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from do_nothing import do_nothing
 
 import plato_lerobot  # noqa: F401  (registers the gym ids)
-from do_nothing import do_nothing
 from plato_lerobot import features as F
-from plato_lerobot.envs.panda.geometry import euler_to_quat, quat_angle
-from plato_lerobot.envs.registry import world
+from plato_lerobot.worlds.panda.geometry import euler_to_quat, quat_angle
+from plato_lerobot.worlds.registry import world
 
 
 def goal_outcome(start: np.ndarray, goal: np.ndarray) -> dict:
     """What the goal primitive did to the object (Panda worlds' layout): displacement, yaw turn, final tilt."""
     turn = (goal[8] - start[8] + np.pi) % (2 * np.pi) - np.pi
     tilt = quat_angle(euler_to_quat(goal[6:9]), euler_to_quat([0.0, 0.0, goal[8]]))
-    return {"goal_move": [round(float(x), 4) for x in goal[0:3] - start[0:3]], "goal_turn_deg": round(float(np.degrees(turn)), 1),
-            "goal_tilt_deg": round(float(np.degrees(tilt)), 1)}
+    return {
+        "goal_move": [round(float(x), 4) for x in goal[0:3] - start[0:3]],
+        "goal_turn_deg": round(float(np.degrees(turn)), 1),
+        "goal_tilt_deg": round(float(np.degrees(tilt)), 1),
+    }
 
 
 def replay_succeeds(env, seed: int) -> tuple[bool, int, dict]:
@@ -87,8 +90,10 @@ def summarise(*paths: Path) -> None:
     """The per-task table of one or more result files (``python goal_demo_sweep.py --summarise a.jsonl b.jsonl``)."""
     rows = [json.loads(line) for path in paths for line in path.read_text().splitlines() if line]
     tasks = list(dict.fromkeys(r["task"] for r in rows))
-    print("| task | seeds | goal-demo replay success | do-nothing success | mean demo length | goal upright (tilt < 10 deg) "
-          "| mean goal move (m) | mean goal turn (deg) |")
+    print(
+        "| task | seeds | goal-demo replay success | do-nothing success | mean demo length | goal upright (tilt < 10 deg) "
+        "| mean goal move (m) | mean goal turn (deg) |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for task in tasks:
         mine = [r for r in rows if r["task"] == task]
@@ -97,9 +102,11 @@ def summarise(*paths: Path) -> None:
         upright = f"{100 * np.mean([r['goal_tilt_deg'] < 10 for r in judged]):.0f} % ({len(judged)})" if judged else "-"
         move = np.round(np.mean([r["goal_move"] for r in judged], axis=0), 3).tolist() if judged else "-"
         turn = f"{np.mean([r['goal_turn_deg'] for r in judged]):+.0f}" if judged else "-"
-        print(f"| {task} | {len(mine)} | {100 * np.mean([r['replay_success'] for r in mine]):.0f} % | "
-              f"{100 * np.mean(idle) if idle else float('nan'):.0f} % ({len(idle)} seeds) | "
-              f"{np.mean([r['demo_length'] for r in mine]):.0f} | {upright} | {move} | {turn} |")
+        print(
+            f"| {task} | {len(mine)} | {100 * np.mean([r['replay_success'] for r in mine]):.0f} % | "
+            f"{100 * np.mean(idle) if idle else float('nan'):.0f} % ({len(idle)} seeds) | "
+            f"{np.mean([r['demo_length'] for r in mine]):.0f} | {upright} | {move} | {turn} |"
+        )
 
 
 if __name__ == "__main__":

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from lerobot.datasets import LeRobotDatasetMetadata
+from lerobot.policies.factory import get_policy_class
 from tqdm import tqdm
 
 import lerobot_policy_plato  # noqa: F401  (registers the policy types)
-from lerobot.datasets import LeRobotDatasetMetadata
-from lerobot.policies.factory import get_policy_class
 from plato_lerobot.features import OBS_ENV_STATE
 from plato_lerobot.policies.common.networks import kl_per_sample
 
@@ -48,17 +48,23 @@ def per_sample_kl(policy, rng: np.random.Generator, draws: int, batch: int) -> d
 
 def report(values: dict[str, np.ndarray], names: list[str]) -> str:
     kl, big = values["kl"], values["max_input"]
-    lines = [f"{len(kl)} samples: KL median {np.median(kl):.1f}, p99 {np.percentile(kl, 99):.1f}, max {kl.max():.3g}",
-             "max |input| (std)  samples  KL median     KL p99     KL max"]
+    lines = [
+        f"{len(kl)} samples: KL median {np.median(kl):.1f}, p99 {np.percentile(kl, 99):.1f}, max {kl.max():.3g}",
+        "max |input| (std)  samples  KL median     KL p99     KL max",
+    ]
     for low, high in INPUT_BANDS:
         band = (big >= low) & (big < high)
         if band.any():
-            lines.append(f"[{low:>3g}, {high:>4g})  {band.sum():8d}  {np.median(kl[band]):9.1f}  {np.percentile(kl[band], 99):9.3g}"
-                         f"  {kl[band].max():9.3g}")
+            lines.append(
+                f"[{low:>3g}, {high:>4g})  {band.sum():8d}  {np.median(kl[band]):9.1f}  {np.percentile(kl[band], 99):9.3g}"
+                f"  {kl[band].max():9.3g}"
+            )
     lines.append("largest KL: KL, max |input|, its entry, smallest prior std, smallest posterior std")
     for i in np.argsort(kl)[::-1][:8]:
-        lines.append(f"  {kl[i]:9.3g}  {big[i]:6.1f}  {names[values['entry'][i]]:>6}  {values['prior_std'][i]:.2g}"
-                     f"  {values['posterior_std'][i]:.2g}")
+        lines.append(
+            f"  {kl[i]:9.3g}  {big[i]:6.1f}  {names[values['entry'][i]]:>6}  {values['prior_std'][i]:.2g}"
+            f"  {values['posterior_std'][i]:.2g}"
+        )
     return "\n".join(lines)
 
 

@@ -41,26 +41,57 @@ def run(args: list[str], log: Path) -> None:
 def policy_flags(method: str, args) -> list[str]:
     """The benchmark's flags for ``method`` (its Block2D config), then this run's lr, k and extras."""
     flags = [f for f in policy_overrides("block2d", method, "cpu") if not f.startswith("--policy.optimizer_lr=")]
-    return [*flags, f"--policy.optimizer_lr={args.lr}", f"--policy.windows_per_frame={args.windows_per_frame}",
-            *args.policy_flag]
+    return [
+        *flags,
+        f"--policy.optimizer_lr={args.lr}",
+        f"--policy.windows_per_frame={args.windows_per_frame}",
+        *args.policy_flag,
+    ]
 
 
 def train(method: str, args, out: Path) -> dict[int, float]:
-    run([str(BIN / "lerobot-train"), f"--policy.type={method}", f"--dataset.repo_id={args.repo_id}",
-         f"--dataset.root={args.dataset}", "--policy.device=cpu", "--policy.push_to_hub=false",
-         f"--batch_size={args.batch_size}", f"--steps={args.steps}", f"--save_freq={args.every}",
-         f"--log_freq={args.every}", "--num_workers=0", f"--seed={args.seed}", f"--output_dir={out}",
-         "--wandb.enable=false", *policy_flags(method, args)], out.with_suffix(".train.log"))
+    run(
+        [
+            str(BIN / "lerobot-train"),
+            f"--policy.type={method}",
+            f"--dataset.repo_id={args.repo_id}",
+            f"--dataset.root={args.dataset}",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            f"--batch_size={args.batch_size}",
+            f"--steps={args.steps}",
+            f"--save_freq={args.every}",
+            f"--log_freq={args.every}",
+            "--num_workers=0",
+            f"--seed={args.seed}",
+            f"--output_dir={out}",
+            "--wandb.enable=false",
+            *policy_flags(method, args),
+        ],
+        out.with_suffix(".train.log"),
+    )
     log = out.with_suffix(".train.log").read_text(errors="replace")
     # LeRobot rounds the logged step ("2K" for 1500), so the k-th log line is step k * every
     values = [float(m["l1"]) for m in L1_LINE.finditer(log)]
-    return dict(zip(range(args.every, args.steps + 1, args.every), values))
+    return dict(zip(range(args.every, args.steps + 1, args.every), values, strict=False))
 
 
 def evaluate(checkpoint: Path, args, out: Path) -> float:
-    run([str(BIN / "lerobot-eval"), f"--policy.path={checkpoint}", "--env.type=plato_block2d", "--env.task=all",
-         f"--eval.n_episodes={args.episodes}", "--eval.batch_size=10", "--eval.use_async_envs=false",
-         "--policy.device=cpu", f"--seed={100_000 + args.seed}", f"--output_dir={out}"], out.with_suffix(".log"))
+    run(
+        [
+            str(BIN / "lerobot-eval"),
+            f"--policy.path={checkpoint}",
+            "--env.type=plato_block2d",
+            "--env.task=all",
+            f"--eval.n_episodes={args.episodes}",
+            "--eval.batch_size=10",
+            "--eval.use_async_envs=false",
+            "--policy.device=cpu",
+            f"--seed={100_000 + args.seed}",
+            f"--output_dir={out}",
+        ],
+        out.with_suffix(".log"),
+    )
     return json.loads((out / "eval_info.json").read_text())["overall"]["pc_success"]
 
 
@@ -106,8 +137,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--every", type=int, default=500)
     parser.add_argument("--batch-size", type=int, default=128)
-    parser.add_argument("--windows-per-frame", type=int, default=1,
-                        help="--policy.windows_per_frame: windows per loaded frame (samples = steps x batch x k)")
+    parser.add_argument(
+        "--windows-per-frame",
+        type=int,
+        default=1,
+        help="--policy.windows_per_frame: windows per loaded frame (samples = steps x batch x k)",
+    )
     parser.add_argument("--lr", type=float, default=3e-3)
     parser.add_argument("--episodes", type=int, default=20, help="evaluation episodes per task")
     parser.add_argument("--seed", type=int, default=0)
@@ -124,9 +159,10 @@ def main() -> None:
         parser.error(f"unknown methods {unknown}; choose from {list(METHODS)}")
     args.out.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=max(args.jobs, 1)) as pool:
-        curves = dict(zip(args.methods, pool.map(lambda method: curve(method, args), args.methods)))
-    (args.out / "learning_curve.json").write_text(json.dumps({"args": {k: str(v) for k, v in vars(args).items()},
-                                                               "curves": curves}, indent=2))
+        curves = dict(zip(args.methods, pool.map(lambda method: curve(method, args), args.methods), strict=True))
+    (args.out / "learning_curve.json").write_text(
+        json.dumps({"args": {k: str(v) for k, v in vars(args).items()}, "curves": curves}, indent=2)
+    )
     plot(curves, args.out / "learning_curve.png")
     print(f"-> {args.out / 'learning_curve.json'}, {args.out / 'learning_curve.png'}")
 

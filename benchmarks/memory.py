@@ -47,14 +47,44 @@ def peak_rss(command: list[str], env: dict, log: Path) -> tuple[float, float]:
 def measure(world: str, hours: float, folder: Path, env: dict) -> dict:
     raw, segmented = folder / f"play_{hours:g}h", folder / f"play_{hours:g}h_segmented"
     repo = f"local/{world}_memory_{hours:g}h"
-    record = [str(BIN / "plato-record"), "--world", world, "--hours", str(hours), "--root", str(raw), "--repo-id", repo,
-              "--seed", "0"]
-    segment = [str(BIN / "plato-segment"), "--input", str(raw), "--input-repo-id", repo, "--output", str(segmented),
-               "--output-repo-id", f"{repo}_segmented"]
-    train = [str(BIN / "lerobot-train"), f"--dataset.repo_id={repo}_segmented", f"--dataset.root={segmented}",
-             "--policy.type=plato", "--policy.device=cpu", "--policy.push_to_hub=false", "--steps=20", "--batch_size=16",
-             "--num_workers=0", "--save_checkpoint=false", "--wandb.enable=false",
-             f"--output_dir={folder / f'train_{hours:g}h'}"]
+    record = [
+        str(BIN / "plato-record"),
+        "--world",
+        world,
+        "--hours",
+        str(hours),
+        "--root",
+        str(raw),
+        "--repo-id",
+        repo,
+        "--seed",
+        "0",
+    ]
+    segment = [
+        str(BIN / "plato-segment"),
+        "--input",
+        str(raw),
+        "--input-repo-id",
+        repo,
+        "--output",
+        str(segmented),
+        "--output-repo-id",
+        f"{repo}_segmented",
+    ]
+    train = [
+        str(BIN / "lerobot-train"),
+        f"--dataset.repo_id={repo}_segmented",
+        f"--dataset.root={segmented}",
+        "--policy.type=plato",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+        "--steps=20",
+        "--batch_size=16",
+        "--num_workers=0",
+        "--save_checkpoint=false",
+        "--wandb.enable=false",
+        f"--output_dir={folder / f'train_{hours:g}h'}",
+    ]
     row = {"world": world, "hours": hours}
     for name, command in (("record", record), ("segment", segment), ("train", train)):
         mb, seconds = peak_rss(command, env, folder / f"{name}_{hours:g}h.log")
@@ -73,15 +103,24 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        env = {**os.environ, "HF_HUB_OFFLINE": "1", "HF_LEROBOT_HOME": f"{tmp}/lerobot", "HF_DATASETS_CACHE": f"{tmp}/cache"}
+        env = {
+            **os.environ,
+            "HF_HUB_OFFLINE": "1",
+            "HF_LEROBOT_HOME": f"{tmp}/lerobot",
+            "HF_DATASETS_CACHE": f"{tmp}/cache",
+        }
         for hours in args.hours:
             rows.append(measure(args.world, hours, Path(tmp), env))
             args.out.write_text(json.dumps(rows, indent=2))
-    print("| world | play (h) | frames | plato-record peak (MB) | plato-segment peak (MB) | lerobot-train start peak (MB) |")
+    print(
+        "| world | play (h) | frames | plato-record peak (MB) | plato-segment peak (MB) | lerobot-train start peak (MB) |"
+    )
     print("|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['world']} | {r['hours']:g} | {r['frames']:,} | {r['record_peak_mb']} ({r['record_s']:.0f} s) | "
-              f"{r['segment_peak_mb']} ({r['segment_s']:.0f} s) | {r['train_peak_mb']} ({r['train_s']:.0f} s) |")
+        print(
+            f"| {r['world']} | {r['hours']:g} | {r['frames']:,} | {r['record_peak_mb']} ({r['record_s']:.0f} s) | "
+            f"{r['segment_peak_mb']} ({r['segment_s']:.0f} s) | {r['train_peak_mb']} ({r['train_s']:.0f} s) |"
+        )
 
 
 if __name__ == "__main__":

@@ -38,8 +38,8 @@ from plato_lerobot.datasets.segment import (
     segment,
     tracked_contact,
 )
-from plato_lerobot.envs.registry import WORLDS
 from plato_lerobot.features import PHASE, PHASE_INTERACTION
+from plato_lerobot.worlds.registry import WORLDS
 
 METRES_PER_MM = 1e-3
 
@@ -78,8 +78,9 @@ def agreement(root: Path, noise: float, seed: int = 0) -> dict:
     params = SegmentationParams(max_interaction_length=WORLDS[world].max_interaction_length)
     reference, reference_runs = interaction_frames(raw.contact, raw.offsets, params)
     if noise > 0:
-        raw.env_state = add_tracker_noise(raw.env_state, world, noise_in_world_units(world, noise), 0.0,
-                                          np.random.default_rng([seed, 1]))
+        raw.env_state = add_tracker_noise(
+            raw.env_state, world, noise_in_world_units(world, noise), 0.0, np.random.default_rng([seed, 1])
+        )
     tracked, tracked_runs = interaction_frames(tracked_contact(raw, world), raw.offsets, params)
     both, either = int((reference & tracked).sum()), int((reference | tracked).sum())
     matched = match_interactions(reference_runs, tracked_runs)

@@ -32,8 +32,10 @@ def evaluation_table(world: str, evaluated: dict, episodes: int) -> str:
     """The run's success per task as markdown."""
     tasks = evaluated["tasks"]
     lines = ["| task | success |", "|---|---|"]
-    lines += [f"| {task_title(world, task)} | {100 * value['success']:.0f} % ({value['n_episodes']} episodes) |"
-              for task, value in tasks.items()]
+    lines += [
+        f"| {task_title(world, task)} | {100 * value['success']:.0f} % ({value['n_episodes']} episodes) |"
+        for task, value in tasks.items()
+    ]
     lines.append(f"| **all** | **{100 * evaluated['overall_success']:.1f} %** |")
     return "\n".join(lines) + f"\n\n`lerobot-eval`, {episodes} episodes per task."
 
@@ -55,10 +57,15 @@ def ship(folder: Path, method: str, seed: int, out: Path) -> Path:
     policy.config.repo_id = str(out)  # the card's commands then load the shipped folder
     dataset = bench.data("play_segmented")
     meta = LeRobotDatasetMetadata(trained["dataset"]["repo_id"], root=dataset)
-    cfg = SimpleNamespace(steps=trained["steps"], batch_size=trained["batch_size"], seed=trained["seed"],
-                          env=SimpleNamespace(type=bench.env_type))
-    card = policy.generate_model_card(trained["dataset"]["repo_id"], method, "apache-2.0", ["plato", bench.world],
-                                      cfg=cfg, dataset_meta=meta)
+    cfg = SimpleNamespace(
+        steps=trained["steps"],
+        batch_size=trained["batch_size"],
+        seed=trained["seed"],
+        env=SimpleNamespace(type=bench.env_type),
+    )
+    card = policy.generate_model_card(
+        trained["dataset"]["repo_id"], method, "apache-2.0", ["plato", bench.world], cfg=cfg, dataset_meta=meta
+    )
     preset = bench.preset
     text = str(card) + (
         f"\n## This checkpoint\n\n{METHOD_NAMES.get(method, method)}, seed {seed} of `plato-benchmark --world "

@@ -27,8 +27,15 @@ def variant(label: str, folder: Path, method: str) -> dict:
     if method not in rows:
         raise SystemExit(f"{folder}/results.json has no {method} row (it has {sorted(rows)})")
     preset = results["preset"]
-    return {"label": label, "folder": str(folder), "world": results["world"], "tasks": results["tasks"],
-            "titles": results["titles"], "preset": preset, "row": rows[method]}
+    return {
+        "label": label,
+        "folder": str(folder),
+        "world": results["world"],
+        "tasks": results["tasks"],
+        "titles": results["titles"],
+        "preset": preset,
+        "row": rows[method],
+    }
 
 
 def check_comparable(variants: list[dict]) -> None:
@@ -40,8 +47,10 @@ def check_comparable(variants: list[dict]) -> None:
             raise SystemExit(f"{other['folder']} is another world or task list than {first['folder']}")
         for key in same:
             if other["preset"].get(key) != first["preset"].get(key):
-                raise SystemExit(f"{other['folder']} has {key} {other['preset'].get(key)} against "
-                                 f"{first['preset'].get(key)} in {first['folder']}: not the same budget")
+                raise SystemExit(
+                    f"{other['folder']} has {key} {other['preset'].get(key)} against "
+                    f"{first['preset'].get(key)} in {first['folder']}: not the same budget"
+                )
 
 
 def markdown(variants: list[dict], method_name: str) -> str:
@@ -50,12 +59,18 @@ def markdown(variants: list[dict], method_name: str) -> str:
     lines = ["| variant | seeds | " + " | ".join(titles) + " | avg |", "|---|---|" + "---|" * (len(tasks) + 1)]
     for v in variants:
         cells = [fmt(v["row"]["tasks"][t]["mean"], v["row"]["tasks"][t]["se"]) for t in tasks]
-        lines.append(f"| {method_name} ({v['label']}) | {', '.join(map(str, v['row']['seeds']))} | "
-                     + " | ".join(cells) + f" | {fmt(v['row']['average'], None)} |")
+        lines.append(
+            f"| {method_name} ({v['label']}) | {', '.join(map(str, v['row']['seeds']))} | "
+            + " | ".join(cells)
+            + f" | {fmt(v['row']['average'], None)} |"
+        )
     paper = [first["row"]["tasks"][t]["paper_mean"] for t in tasks]
     if all(value is not None for value in paper):
-        lines.append(f"| {method_name} (paper) | - | " + " | ".join(f"{value:.1f}" for value in paper)
-                     + f" | {sum(paper) / len(paper):.1f} |")
+        lines.append(
+            f"| {method_name} (paper) | - | "
+            + " | ".join(f"{value:.1f}" for value in paper)
+            + f" | {sum(paper) / len(paper):.1f} |"
+        )
     return "\n".join(lines)
 
 
@@ -65,8 +80,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--variant", action="append", required=True, metavar="LABEL=FOLDER")
     parser.add_argument("--out", type=Path, required=True, help="the JSON file to write")
     args = parser.parse_args(argv)
-    variants = [variant(label, Path(folder), args.method)
-                for label, _, folder in (text.partition("=") for text in args.variant)]
+    variants = [
+        variant(label, Path(folder), args.method) for label, _, folder in (text.partition("=") for text in args.variant)
+    ]
     check_comparable(variants)
     table = markdown(variants, variants[0]["row"]["name"])
     args.out.write_text(json.dumps({"method": args.method, "variants": variants}, indent=1) + "\n")

@@ -19,22 +19,34 @@ same script runs on both sides of a refactor.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
 import numpy as np
 
 # (world, episodes, seed) of the play recordings
-RECORDINGS = [("block2d", 5, 3), ("block3d_flat", 2, 3), ("block3d_platforms", 1, 3), ("mug3d_platforms", 1, 3),
-              ("playroom3d", 1, 3)]
-GOAL_SEEDS = {"block2d": (0, 1), "block3d_flat": (0,), "block3d_platforms": (0,), "mug3d_platforms": (0,),
-              "playroom3d": (0,)}
-GYM_IDS = {"block2d": "plato/Block2D-v0", "block3d_flat": "plato/Block3D-Flat-v0",
-           "block3d_platforms": "plato/Block3D-Platforms-v0", "mug3d_platforms": "plato/Mug3D-Platforms-v0",
-           "playroom3d": "plato/Playroom3D-v0"}
-TASK_MODULES = {"block2d": "plato_lerobot.envs.block2d", "block3d_flat": "plato_lerobot.envs.block3d_flat",
-                "block3d_platforms": "plato_lerobot.envs.block3d_platforms",
-                "mug3d_platforms": "plato_lerobot.envs.mug3d_platforms", "playroom3d": "plato_lerobot.envs.playroom3d"}
+RECORDINGS = [
+    ("block2d", 5, 3),
+    ("block3d_flat", 2, 3),
+    ("block3d_platforms", 1, 3),
+    ("mug3d_platforms", 1, 3),
+    ("playroom3d", 1, 3),
+]
+GOAL_SEEDS = {
+    "block2d": (0, 1),
+    "block3d_flat": (0,),
+    "block3d_platforms": (0,),
+    "mug3d_platforms": (0,),
+    "playroom3d": (0,),
+}
+GYM_IDS = {
+    "block2d": "plato/Block2D-v0",
+    "block3d_flat": "plato/Block3D-Flat-v0",
+    "block3d_platforms": "plato/Block3D-Platforms-v0",
+    "mug3d_platforms": "plato/Mug3D-Platforms-v0",
+    "playroom3d": "plato/Playroom3D-v0",
+}
 
 
 def _dataset_arrays(root: Path) -> dict[str, np.ndarray]:
@@ -71,12 +83,26 @@ def capture(out: Path, worlds: list[str]) -> None:
         if world not in worlds:
             continue
         root = out / f"play_{world}"
-        record.main(["--world", world, "--episodes", str(episodes), "--seed", str(seed), "--root", str(root),
-                     "--repo-id", f"local/{world}_identity"])
+        record.main(
+            [
+                "--world",
+                world,
+                "--episodes",
+                str(episodes),
+                "--seed",
+                str(seed),
+                "--root",
+                str(root),
+                "--repo-id",
+                f"local/{world}_identity",
+            ]
+        )
         np.savez(out / f"play_{world}.npz", **_dataset_arrays(root))
         print(f"recorded {world}: {episodes} episodes, seed {seed}", flush=True)
     for world in worlds:
-        tasks = list(importlib.import_module(TASK_MODULES[world]).TASKS)
+        tasks = list(
+            importlib.import_module(gym.spec(GYM_IDS[world]).entry_point.split(":")[0]).TASKS
+        )  # the world's module
         arrays = {}
         for task in tasks:
             env = gym.make(GYM_IDS[world], task=task)
@@ -98,10 +124,8 @@ def capture(out: Path, worlds: list[str]) -> None:
                 arrays[f"{key}/replay/terminated"] = np.asarray([s[2] for s in steps])
                 arrays[f"{key}/replay/truncated"] = np.asarray([s[3] for s in steps])
                 for name in sorted(steps[-1][4]):
-                    try:
+                    with contextlib.suppress(ValueError):
                         arrays[f"{key}/replay/info/{name}"] = np.asarray([np.asarray(s[4].get(name)) for s in steps])
-                    except ValueError:
-                        pass
             env.close()
         np.savez(out / f"goals_{world}.npz", **arrays)
         print(f"goal demos {world}: {len(tasks)} tasks x seeds {GOAL_SEEDS[world]}", flush=True)
@@ -125,14 +149,20 @@ def compare(before: Path, after: Path) -> int:
             failures += 1
         for key in sorted(set(a.files) & set(b.files)):
             x, y = a[key], b[key]
-            same = x.shape == y.shape and x.dtype == y.dtype and (
-                np.array_equal(x, y, equal_nan=True) if x.dtype.kind in "fc" else np.array_equal(x, y))
+            same = (
+                x.shape == y.shape
+                and x.dtype == y.dtype
+                and (np.array_equal(x, y, equal_nan=True) if x.dtype.kind in "fc" else np.array_equal(x, y))
+            )
             if not same:
                 print(f"{name}: {key} differs ({x.dtype}{x.shape} vs {y.dtype}{y.shape})")
                 failures += 1
         frames = next((len(a[k]) for k in a.files if k.endswith("/frame_index")), None)
-        print(f"{name}: {len(a.files)} arrays" + (f", {frames} frames" if frames is not None else "")
-              + (" identical" if failures == failures_before else f" ({failures - failures_before} differ)"))
+        print(
+            f"{name}: {len(a.files)} arrays"
+            + (f", {frames} frames" if frames is not None else "")
+            + (" identical" if failures == failures_before else f" ({failures - failures_before} differ)")
+        )
     print("IDENTICAL" if not failures else f"{failures} DIFFERENCES")
     return 1 if failures else 0
 

@@ -1,6 +1,6 @@
 """Regenerate ``pretrained_plato.ipynb`` from ``pretrained_plato.py`` (``# %%`` cells), so the two never drift.
 
-    python examples/make_notebook.py
+python examples/make_notebook.py
 """
 
 from __future__ import annotations
@@ -40,8 +40,10 @@ def cells(source: str) -> list[dict]:
 def notebook(script: Path) -> dict:
     return {
         "cells": cells(script.read_text()),
-        "metadata": {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
-                     "language_info": {"name": "python"}},
+        "metadata": {
+            "kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
+            "language_info": {"name": "python"},
+        },
         "nbformat": 4,
         "nbformat_minor": 5,
     }

@@ -54,7 +54,7 @@ torch.set_num_threads(1)
 # %%
 CHECKPOINT = str(require_safe_checkpoint(CHECKPOINT))  # processor classes and files checked before anything loads
 config = PreTrainedConfig.from_pretrained(CHECKPOINT)
-if POLICY_TYPE is not None and POLICY_TYPE != config.type:
+if POLICY_TYPE is not None and config.type != POLICY_TYPE:
     raise SystemExit(f"{CHECKPOINT} holds a '{config.type}' policy, not '{POLICY_TYPE}'")
 policy = get_policy_class(config.type).from_pretrained(CHECKPOINT)
 policy.config.device = "cpu"
@@ -63,9 +63,12 @@ preprocess, postprocess = make_pre_post_processors(
     policy.config, pretrained_path=CHECKPOINT, preprocessor_overrides={"device_processor": {"device": "cpu"}}
 )
 chunk = {"gc_act": ("chunk_size", "n_action_steps"), "gc_diffusion": ("horizon", "n_action_steps")}.get(
-    config.type, ("horizon", "replan_horizon"))
-print(f"{config.type}: {sum(p.numel() for p in policy.parameters()):,} parameters, "
-      + ", ".join(f"{name} {getattr(config, name)}" for name in chunk))
+    config.type, ("horizon", "replan_horizon")
+)
+print(
+    f"{config.type}: {sum(p.numel() for p in policy.parameters()):,} parameters, "
+    + ", ".join(f"{name} {getattr(config, name)}" for name in chunk)
+)
 
 
 # %% [markdown]
@@ -115,8 +118,7 @@ images[0].save(gif, save_all=True, append_images=images[1:], duration=1000 // F.
 print(f"{len(frames)} frames -> {gif}")
 try:
     from IPython import get_ipython
-    from IPython.display import Image as ShowImage
-    from IPython.display import display
+    from IPython.display import Image as ShowImage, display
 
     if get_ipython() is not None:
         display(ShowImage(filename=str(gif)))

@@ -23,9 +23,9 @@ from plato_lerobot.lifetime import follow_parent_from_env
 from plato_lerobot.policies.common.exports import lazy_exports
 from plato_lerobot.policies.gc_act.configuration_gc_act import GCACTConfig
 from plato_lerobot.policies.gc_diffusion.configuration_gc_diffusion import GCDiffusionConfig
+from plato_lerobot.policies.plato.configuration_plato import PlatoConfig, PlatoPreConfig, PlatoRConfig
 from plato_lerobot.policies.play_gcbc.configuration_play_gcbc import PlayGCBCConfig
 from plato_lerobot.policies.play_lmp.configuration_play_lmp import PlayLMPConfig
-from plato_lerobot.policies.plato.configuration_plato import PlatoConfig, PlatoPreConfig, PlatoRConfig
 
 shorten_missing_ffmpeg()
 explain_unreadable_data_at_exit()
@@ -41,7 +41,15 @@ _POLICIES = {
     "GCDiffusionPolicy": "plato_lerobot.policies.gc_diffusion.modeling_gc_diffusion",
 }
 
-__all__ = ["PlatoConfig", "PlatoPreConfig", "PlatoRConfig", "PlayLMPConfig", "PlayGCBCConfig", "GCACTConfig",
-           "GCDiffusionConfig", *_POLICIES]
+__all__ = [
+    "PlatoConfig",
+    "PlatoPreConfig",
+    "PlatoRConfig",
+    "PlayLMPConfig",
+    "PlayGCBCConfig",
+    "GCACTConfig",
+    "GCDiffusionConfig",
+    *_POLICIES,
+]
 
 __getattr__ = lazy_exports(__name__, _POLICIES)

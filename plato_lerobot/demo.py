@@ -21,8 +21,8 @@ import numpy as np
 from tqdm import tqdm
 
 from plato_lerobot import features as F
-from plato_lerobot.envs.block2d import TASKS, Block2DEnv
 from plato_lerobot.play.demonstrator import ScriptedPlay
+from plato_lerobot.worlds.block2d.env import TASKS, Block2DEnv
 
 
 def play_summary(episodes: int, seed: int) -> dict:
@@ -78,8 +78,10 @@ def main(argv: list[str] | None = None) -> None:
     if args.play_summary:
         play = play_summary(args.play_summary, args.seed)
         hours = play["frames"] / F.FPS / 3600
-        print(f"Scripted play: {args.play_summary} episodes, {play['frames']} frames ({hours:.2f} h at 10 Hz), "
-              f"{play['contact_frames'] / max(play['frames'], 1):.0%} of frames in contact.")
+        print(
+            f"Scripted play: {args.play_summary} episodes, {play['frames']} frames ({hours:.2f} h at 10 Hz), "
+            f"{play['contact_frames'] / max(play['frames'], 1):.0%} of frames in contact."
+        )
         for name, count in play["primitives"].most_common():
             print(f"  {name:<18} {count:>4}")
     if not args.no_oracle:
@@ -88,21 +90,30 @@ def main(argv: list[str] | None = None) -> None:
 
     from plato_lerobot.benchmark import cli
 
-    bench_args = cli.build_parser().parse_args(["--world", "block2d", "--preset", args.preset,
-                                                "--output", str(args.output), *rest])
+    bench_args = cli.build_parser().parse_args(
+        ["--world", "block2d", "--preset", args.preset, "--output", str(args.output), *rest]
+    )
     if bench_args.background:
         cli.detach(["--world", "block2d", "--preset", args.preset, "--output", str(args.output), *rest], args.output)
         return
     try:
-        outcome = cli.run_benchmark("block2d", cli.resolve_preset(bench_args), args.output, jobs=bench_args.jobs,
-                                    tsne=not bench_args.no_tsne, quiet=bench_args.quiet)
-    except cli.StageFailed as error:
+        outcome = cli.run_benchmark(
+            "block2d",
+            cli.resolve_preset(bench_args),
+            args.output,
+            jobs=bench_args.jobs,
+            tsne=not bench_args.no_tsne,
+            quiet=bench_args.quiet,
+        )
+    except cli.StageFailedError as error:
         print(f"\nplato-demo stopped: {error}\nRerun `plato-demo` to continue: finished stages are kept.")
         raise SystemExit(1) from None
     cli.print_summary(outcome)
-    print(f"plato-demo done in {(time.perf_counter() - start) / 60:.1f} min. Next: open {args.output / 'results.md'}, "
-          f"or load {args.output / 'runs/plato/seed0/train/checkpoints/last/pretrained_model'} in "
-          "examples/pretrained_plato.ipynb (PLATO_CHECKPOINT=...).")
+    print(
+        f"plato-demo done in {(time.perf_counter() - start) / 60:.1f} min. Next: open {args.output / 'results.md'}, "
+        f"or load {args.output / 'runs/plato/seed0/train/checkpoints/last/pretrained_model'} in "
+        "examples/pretrained_plato.ipynb (PLATO_CHECKPOINT=...)."
+    )
 
 
 if __name__ == "__main__":

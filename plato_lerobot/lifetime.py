@@ -28,6 +28,7 @@ def stop_with_parent(parent_pid: int) -> None:
 
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
     else:
+
         def poll() -> None:
             while os.getppid() == parent_pid:
                 time.sleep(1.0)

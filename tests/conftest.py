@@ -40,10 +40,30 @@ def block2d_play(tmp_path_factory) -> dict:
     root = tmp_path_factory.mktemp("block2d_play")
     raw, segmented = root / "raw", root / "segmented"
     for command in (
-        ["plato_lerobot.datasets.record", "--world", "block2d", "--episodes", "4", "--root", str(raw),
-         "--repo-id", "local/raw", "--seed", "0"],
-        ["plato_lerobot.datasets.segment", "--input", str(raw), "--input-repo-id", "local/raw",
-         "--output", str(segmented), "--output-repo-id", "local/segmented"],
+        [
+            "plato_lerobot.datasets.record",
+            "--world",
+            "block2d",
+            "--episodes",
+            "4",
+            "--root",
+            str(raw),
+            "--repo-id",
+            "local/raw",
+            "--seed",
+            "0",
+        ],
+        [
+            "plato_lerobot.datasets.segment",
+            "--input",
+            str(raw),
+            "--input-repo-id",
+            "local/raw",
+            "--output",
+            str(segmented),
+            "--output-repo-id",
+            "local/segmented",
+        ],
     ):
         done = subprocess.run([sys.executable, "-m", *command], capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, f"{command[0]} failed:\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"

@@ -5,17 +5,9 @@ plato-record -> plato-segment -> lerobot-train --policy.type=plato -> lerobot-ev
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
-BIN = Path(sys.executable).parent
-
-
-def run(*command: str) -> str:
-    result = subprocess.run([str(BIN / command[0]), *command[1:]], capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, f"{command[0]} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
-    return result.stdout + result.stderr
+from helpers import run
 
 
 def assert_at_most_one_line_about_torchcodec(printed: str) -> None:
@@ -26,18 +18,51 @@ def assert_at_most_one_line_about_torchcodec(printed: str) -> None:
 
 def test_record_segment_train_eval(tmp_path):
     raw, segmented = tmp_path / "play", tmp_path / "play_segmented"
-    run("plato-record", "--world", "block2d", "--episodes", "4", "--root", str(raw), "--repo-id", "local/play", "--seed", "0")
-    run("plato-segment", "--input", str(raw), "--input-repo-id", "local/play", "--output", str(segmented))
+    run(
+        [
+            "plato-record",
+            "--world",
+            "block2d",
+            "--episodes",
+            "4",
+            "--root",
+            str(raw),
+            "--repo-id",
+            "local/play",
+            "--seed",
+            "0",
+        ]
+    )
+    run(["plato-segment", "--input", str(raw), "--input-repo-id", "local/play", "--output", str(segmented)])
     trained = run(
-        "lerobot-train", "--policy.type=plato", "--dataset.repo_id=local/play_segmented", f"--dataset.root={segmented}",
-        "--policy.device=cpu", "--policy.push_to_hub=false", "--batch_size=4", "--steps=4", "--save_freq=4",
-        "--log_freq=2", "--num_workers=0", f"--output_dir={tmp_path / 'train'}",
+        [
+            "lerobot-train",
+            "--policy.type=plato",
+            "--dataset.repo_id=local/play_segmented",
+            f"--dataset.root={segmented}",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--batch_size=4",
+            "--steps=4",
+            "--save_freq=4",
+            "--log_freq=2",
+            "--num_workers=0",
+            f"--output_dir={tmp_path / 'train'}",
+        ]
     )
     checkpoint = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
     assert (checkpoint / "model.safetensors").exists() and (checkpoint / "config.json").exists()
     evaluated = run(
-        "lerobot-eval", f"--policy.path={checkpoint}", "--env.type=plato_block2d", "--env.task=push_left",
-        "--eval.n_episodes=2", "--eval.batch_size=2", "--policy.device=cpu", f"--output_dir={tmp_path / 'eval'}",
+        [
+            "lerobot-eval",
+            f"--policy.path={checkpoint}",
+            "--env.type=plato_block2d",
+            "--env.task=push_left",
+            "--eval.n_episodes=2",
+            "--eval.batch_size=2",
+            "--policy.device=cpu",
+            f"--output_dir={tmp_path / 'eval'}",
+        ]
     )
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 2 and 0.0 <= info["overall"]["pc_success"] <= 100.0

@@ -12,8 +12,10 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from helpers import REPO
+
 PACKAGE = "plato_lerobot"
-ROOT = Path(__file__).resolve().parents[1] / PACKAGE
+ROOT = REPO / PACKAGE
 
 
 def module_files() -> dict[str, Path]:
@@ -40,7 +42,9 @@ def imports_of(module: str, path: Path, modules: dict[str, Path]) -> set[str]:
                 target = ".".join(base + ([node.module] if node.module else []))
             else:
                 target = node.module
-            names = [f"{target}.{alias.name}" if f"{target}.{alias.name}" in modules else target for alias in node.names]
+            names = [
+                f"{target}.{alias.name}" if f"{target}.{alias.name}" in modules else target for alias in node.names
+            ]
         else:
             continue
         for name in names:
@@ -89,9 +93,9 @@ def find_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def test_the_graph_sees_module_and_function_level_imports():
     graph = import_graph()
-    assert "plato_lerobot.envs.registry" in graph["plato_lerobot.envs"]  # module level, absolute
+    assert "plato_lerobot.worlds.registry" in graph["plato_lerobot.worlds"]  # module level, absolute
     assert "plato_lerobot.play.demonstrator" in graph["plato_lerobot.datasets.record"]  # inside a function
-    assert "plato_lerobot.features" in graph["plato_lerobot.envs.base"]  # ``from plato_lerobot import features``
+    assert "plato_lerobot.features" in graph["plato_lerobot.worlds.base"]  # ``from plato_lerobot import features``
 
 
 def test_a_cycle_is_found():
@@ -106,8 +110,7 @@ def test_no_import_cycles_in_the_package():
 
 def test_primitives_never_import_an_env():
     graph = import_graph()
-    envs = {"plato_lerobot.envs.block2d", "plato_lerobot.envs.panda_tabletop", "plato_lerobot.envs.block3d_flat",
-            "plato_lerobot.envs.block3d_platforms", "plato_lerobot.envs.block3d", "plato_lerobot.envs.mug3d_platforms"}
-    for module in ("plato_lerobot.play.block2d_primitives", "plato_lerobot.play.block3d_primitives",
-                   "plato_lerobot.play.mug3d_primitives"):
+    envs = {module for module in graph if module.endswith(".env")} | {"plato_lerobot.worlds.panda.tabletop"}
+    assert len(envs) == 6, envs
+    for module in [module for module in graph if module.endswith("primitives")]:
         assert not graph[module] & envs, (module, graph[module] & envs)

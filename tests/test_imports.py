@@ -17,10 +17,11 @@ BLOCK2D_ONLY = textwrap.dedent(
     import numpy as np
 
     import plato_lerobot
-    import plato_lerobot.envs.block2d
+    import plato_lerobot.worlds.block2d.env
     from plato_lerobot.datasets import record, segment
-    from plato_lerobot.envs import lerobot_envs
-    from plato_lerobot.play import block2d_primitives, demonstrator, keyboard
+    from plato_lerobot.worlds import lerobot_envs
+    from plato_lerobot.play import demonstrator, keyboard
+    from plato_lerobot.worlds.block2d import primitives as block2d_primitives
 
     env = gym.make("plato/Block2D-v0", task="lift")
     obs, _ = env.reset(seed=0)
@@ -33,7 +34,7 @@ BLOCK2D_ONLY = textwrap.dedent(
                  "--root", sys.argv[1], "--repo-id", "local/play"])
     assert "pybullet" not in sys.modules, "a Block2D code path imported pybullet"
 
-    import plato_lerobot.envs.block3d_flat  # the probe itself works: the 3D worlds do import it
+    import plato_lerobot.worlds.block3d_flat.env  # the probe itself works: the 3D worlds do import it
     assert "pybullet" in sys.modules
     print("OK")
     """

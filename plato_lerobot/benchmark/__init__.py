@@ -6,6 +6,6 @@ and write ``results.md`` / ``results.csv`` / ``results.json``, a grouped bar cha
 posterior latents. See :mod:`plato_lerobot.benchmark.cli`.
 """
 
-from plato_lerobot.benchmark.presets import PAPER, PRESETS, Preset
+from plato_lerobot.benchmark.presets import PRESETS, Preset
 
-__all__ = ["PAPER", "PRESETS", "Preset"]
+__all__ = ["PRESETS", "Preset"]

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
-import importlib
-import json
 import os
 import signal
 import subprocess
@@ -29,14 +27,14 @@ import time
 from pathlib import Path
 
 from plato_lerobot.benchmark import latents, results
-from plato_lerobot.benchmark.presets import METHODS, PAPER, PRESETS, WORLDS, Preset, preset_for
+from plato_lerobot.benchmark.presets import METHODS, PRESETS, Preset, preset_for
 from plato_lerobot.benchmark.runner import (
     SEGMENTED_BEFORE,
     STAGE_KINDS,
     Benchmark,
     Interrupted,
     RunKey,
-    StageFailed,
+    StageFailedError,
     StageSettingsError,
     as_dict,
     read_json,
@@ -44,41 +42,61 @@ from plato_lerobot.benchmark.runner import (
     stop_children,
     write_json,
 )
+from plato_lerobot.worlds.registry import WORLDS
 
 HELDOUT_SEED = 10_000
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="plato-benchmark", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="plato-benchmark", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--world", default="block2d", choices=sorted(WORLDS))
     parser.add_argument("--preset", default="smoke", choices=sorted(PRESETS))
     parser.add_argument("--output", type=Path, required=True, help="benchmark folder (reused: finished stages kept)")
     parser.add_argument("--methods", nargs="+", choices=METHODS, help="default: the preset's")
     parser.add_argument("--seeds", nargs="+", type=int, help="training seeds (default: the preset's)")
     parser.add_argument("--steps", type=positive(int), help="training steps per run")
-    parser.add_argument("--method-steps", nargs="+", type=method_steps, metavar="METHOD=STEPS",
-                        help="training steps for single methods, overriding --steps (e.g. gc_act=900 "
-                             "gc_diffusion=1200 for an equal wall-clock budget)")
+    parser.add_argument(
+        "--method-steps",
+        nargs="+",
+        type=method_steps,
+        metavar="METHOD=STEPS",
+        help="training steps for single methods, overriding --steps (e.g. gc_act=900 "
+        "gc_diffusion=1200 for an equal wall-clock budget)",
+    )
     parser.add_argument("--batch-size", type=positive(int), help="training batch size")
     parser.add_argument("--hours-of-play", type=positive(float), help="hours of scripted play to record (10 Hz)")
     parser.add_argument("--episodes-per-task", type=positive(int), help="evaluation episodes per task and run")
     parser.add_argument("--eval-batch-size", type=positive(int), help="vectorised envs per lerobot-eval batch")
     parser.add_argument("--device", help="cpu / cuda / mps (default: the preset's)")
-    parser.add_argument("--segmentation", choices=("contact", "motion"),
-                        help="how plato-segment finds interactions: the recorded contact sensor (default) or, "
-                             "'motion', the robot's state and the tracked object state (--from-motion, "
-                             "docs/segmentation.md)")
-    parser.add_argument("--false-contact", type=percent, metavar="P",
-                        help="make P %% of the interactions false contacts (plato-segment --false-contact; the "
-                             "paper's robustness ablation)")
+    parser.add_argument(
+        "--segmentation",
+        choices=("contact", "motion"),
+        help="how plato-segment finds interactions: the recorded contact sensor (default) or, "
+        "'motion', the robot's state and the tracked object state (--from-motion, "
+        "docs/segmentation.md)",
+    )
+    parser.add_argument(
+        "--false-contact",
+        type=percent,
+        metavar="P",
+        help="make P %% of the interactions false contacts (plato-segment --false-contact; the "
+        "paper's robustness ablation)",
+    )
     parser.add_argument("--jobs", type=positive(int), default=1, help="runs (train + eval) in parallel")
-    parser.add_argument("--redo", nargs="+", choices=STAGE_KINDS, default=(),
-                        help="replace the finished stages of these kinds that were made with other settings "
-                             "(train also redoes their evaluation and diagnosis); without it such a rerun refuses")
+    parser.add_argument(
+        "--redo",
+        nargs="+",
+        choices=STAGE_KINDS,
+        default=(),
+        help="replace the finished stages of these kinds that were made with other settings "
+        "(train also redoes their evaluation and diagnosis); without it such a rerun refuses",
+    )
     parser.add_argument("--no-tsne", action="store_true", help="skip the latent t-SNE figure")
-    parser.add_argument("--background", action="store_true",
-                        help="detach: run in the background, output to <output>/benchmark.log")
+    parser.add_argument(
+        "--background", action="store_true", help="detach: run in the background, output to <output>/benchmark.log"
+    )
     parser.add_argument("--quiet", action="store_true")
     return parser
 
@@ -114,26 +132,34 @@ def method_steps(text: str) -> tuple[str, int]:
     """``METHOD=STEPS`` of --method-steps, checked."""
     method, _, steps = text.partition("=")
     if method not in METHODS or not steps.isdigit() or int(steps) < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not METHOD=STEPS with METHOD one of {list(METHODS)} "
-                                         f"and STEPS a positive integer (e.g. gc_act=900)")
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not METHOD=STEPS with METHOD one of {list(METHODS)} "
+            f"and STEPS a positive integer (e.g. gc_act=900)"
+        )
     return method, int(steps)
 
 
 def resolve_preset(args: argparse.Namespace) -> Preset:
     preset = preset_for(args.preset, args.world).with_overrides(
-        steps=args.steps, method_steps=tuple(args.method_steps) if args.method_steps else None,
-        batch_size=args.batch_size, hours_of_play=args.hours_of_play,
-        episodes_per_task=args.episodes_per_task, eval_batch_size=args.eval_batch_size, device=args.device,
-        seeds=tuple(args.seeds) if args.seeds else None, methods=tuple(args.methods) if args.methods else None,
-        segmentation=args.segmentation, false_contact=args.false_contact,
+        steps=args.steps,
+        method_steps=tuple(args.method_steps) if args.method_steps else None,
+        batch_size=args.batch_size,
+        hours_of_play=args.hours_of_play,
+        episodes_per_task=args.episodes_per_task,
+        eval_batch_size=args.eval_batch_size,
+        device=args.device,
+        seeds=tuple(args.seeds) if args.seeds else None,
+        methods=tuple(args.methods) if args.methods else None,
+        segmentation=args.segmentation,
+        false_contact=args.false_contact,
     )
     return preset
 
 
 def world_tasks(world: str) -> list[str]:
-    if world in PAPER:
-        return list(PAPER[world]["tasks"])
-    return list(importlib.import_module(WORLDS[world]["module"]).TASKS)
+    """The paper's task columns where it has them (its order), else the world's tasks."""
+    spec = WORLDS[world]
+    return list(spec.paper.tasks) if spec.paper else list(spec.tasks())
 
 
 def detach(argv: list[str], output: Path) -> None:
@@ -141,23 +167,39 @@ def detach(argv: list[str], output: Path) -> None:
     log = output / "benchmark.log"
     rest = [a for a in argv if a != "--background"]
     with open(log, "a") as handle:
-        process = subprocess.Popen([sys.executable, "-m", "plato_lerobot.benchmark.cli", *rest], stdout=handle,
-                                   stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True,
-                                   env={**os.environ, "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1")})
-    print(f"plato-benchmark running in the background (pid {process.pid}); progress: tail -f {log}\n"
-          f"Rerun the same command (without --background to watch) to resume after an interruption.")
+        process = subprocess.Popen(
+            [sys.executable, "-m", "plato_lerobot.benchmark.cli", *rest],
+            stdout=handle,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            env={**os.environ, "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS", "1")},
+        )
+    print(
+        f"plato-benchmark running in the background (pid {process.pid}); progress: tail -f {log}\n"
+        f"Rerun the same command (without --background to watch) to resume after an interruption."
+    )
 
 
-def run_benchmark(world: str, preset: Preset, output: Path, jobs: int = 1, tsne: bool = True,
-                  quiet: bool = False, redo: tuple[str, ...] = ()) -> dict:
+def run_benchmark(
+    world: str,
+    preset: Preset,
+    output: Path,
+    jobs: int = 1,
+    tsne: bool = True,
+    quiet: bool = False,
+    redo: tuple[str, ...] = (),
+) -> dict:
     """The whole matrix; returns {"results": ..., "paths": {...}, "seconds": ...}."""
     started = time.perf_counter()
     bench = Benchmark(output, world, preset, quiet=quiet, redo=redo)
     say = bench.say
     previous = read_json(bench.out / "benchmark.json")
     if previous and previous.get("preset", {}).get("hours_of_play") != preset.hours_of_play:
-        raise SystemExit(f"{output} holds a benchmark with {previous['preset']['hours_of_play']} h of play; "
-                         f"use another --output for {preset.hours_of_play} h.")
+        raise SystemExit(
+            f"{output} holds a benchmark with {previous['preset']['hours_of_play']} h of play; "
+            f"use another --output for {preset.hours_of_play} h."
+        )
     made = {**SEGMENTED_BEFORE, **(previous or {}).get("preset", {})}
     wanted = {"segmentation": preset.segmentation, "false_contact": preset.false_contact}
     if previous and (differences := setting_differences(made, wanted)):
@@ -166,10 +208,12 @@ def run_benchmark(world: str, preset: Preset, output: Path, jobs: int = 1, tsne:
     keys = [RunKey(m, s) for s in preset.seeds for m in preset.methods]
     bench.check_stages(keys)  # before anything runs: no stage made with other settings is kept under this label
     write_json(bench.out / "benchmark.json", {"world": world, "preset": as_dict(preset)})
-    say(f"plato-benchmark: {world}, preset {preset.name} ({preset.description})\n"
+    say(
+        f"plato-benchmark: {world}, preset {preset.name} ({preset.description})\n"
         f"  methods {list(preset.methods)}, seeds {list(preset.seeds)}, {preset.hours_of_play} h of play "
         f"segmented by {preset.segmentation}, "
-        f"{preset.episodes_per_task} episodes per task, output {bench.out}")
+        f"{preset.episodes_per_task} episodes per task, output {bench.out}"
+    )
 
     say("[data] training play")
     dataset = bench.play_data("play", preset.hours_of_play, seed=0)
@@ -200,18 +244,26 @@ def run_benchmark(world: str, preset: Preset, output: Path, jobs: int = 1, tsne:
     tasks = world_tasks(world)
     from plato_lerobot.benchmark.diagnostics import copy_baseline_l1
 
-    table = results.aggregate(world, tasks, list(preset.methods), trainings, evals, as_dict(preset),
-                              copy_baseline_l1(dataset[0]), diagnoses)
+    table = results.aggregate(
+        world, tasks, list(preset.methods), trainings, evals, as_dict(preset), copy_baseline_l1(dataset[0]), diagnoses
+    )
     paths = results.write_all(table, bench.out)
     if heldout is not None:
         checkpoints = {m: bench.checkpoint(RunKey(m, preset.seeds[0])) for m in latent_methods}
-        figure = latents.latent_figure(checkpoints, heldout[0], bench.out / "latents_tsne.png", preset.tsne_points,
-                                        which="held-out" if preset.heldout_hours > 0 else "training-play")
+        figure = latents.latent_figure(
+            checkpoints,
+            heldout[0],
+            bench.out / "latents_tsne.png",
+            preset.tsne_points,
+            which="held-out" if preset.heldout_hours > 0 else "training-play",
+        )
         if figure:
             paths["tsne"] = figure
     seconds = time.perf_counter() - started
-    write_json(bench.out / "benchmark.json", {"world": world, "preset": as_dict(preset), "seconds": seconds,
-                                              "paths": {k: str(v) for k, v in paths.items()}})
+    write_json(
+        bench.out / "benchmark.json",
+        {"world": world, "preset": as_dict(preset), "seconds": seconds, "paths": {k: str(v) for k, v in paths.items()}},
+    )
     return {"results": table, "paths": paths, "seconds": seconds}
 
 
@@ -231,22 +283,36 @@ def main(argv: list[str] | None = None) -> None:
         return
     preset = resolve_preset(args)
     if idle := [m for m, _ in preset.method_steps if m not in preset.methods]:
-        build_parser().error(f"--method-steps names {idle}, which this run does not train (--methods {list(preset.methods)})")
+        build_parser().error(
+            f"--method-steps names {idle}, which this run does not train (--methods {list(preset.methods)})"
+        )
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda signum, _frame: stop_children(signum))
     try:
-        outcome = run_benchmark(args.world, preset, args.output, jobs=args.jobs, tsne=not args.no_tsne,
-                                quiet=args.quiet, redo=tuple(args.redo))
+        outcome = run_benchmark(
+            args.world,
+            preset,
+            args.output,
+            jobs=args.jobs,
+            tsne=not args.no_tsne,
+            quiet=args.quiet,
+            redo=tuple(args.redo),
+        )
     except Interrupted:
-        print("\nplato-benchmark interrupted: the running commands were stopped, every finished stage is kept; "
-              "rerun the same command to resume.", file=sys.stderr)
+        print(
+            "\nplato-benchmark interrupted: the running commands were stopped, every finished stage is kept; "
+            "rerun the same command to resume.",
+            file=sys.stderr,
+        )
         raise SystemExit(130) from None
     except StageSettingsError as error:
         print(f"plato-benchmark: {error}", file=sys.stderr)
         raise SystemExit(2) from None
-    except StageFailed as error:
-        print(f"\nplato-benchmark stopped: {error}\nFix it and rerun the same command: finished stages are kept.",
-              file=sys.stderr)
+    except StageFailedError as error:
+        print(
+            f"\nplato-benchmark stopped: {error}\nFix it and rerun the same command: finished stages are kept.",
+            file=sys.stderr,
+        )
         raise SystemExit(1) from None
     print_summary(outcome)
 

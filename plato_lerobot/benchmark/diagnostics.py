@@ -38,9 +38,9 @@ import torch
 from tqdm import tqdm
 
 from plato_lerobot import features as F
-from plato_lerobot.envs.registry import WORLDS, WorldSpec
 from plato_lerobot.lifetime import follow_parent_from_env
 from plato_lerobot.policies.common.batching import action_changepoints, clip_inputs
+from plato_lerobot.worlds.registry import WORLDS, WorldSpec
 
 
 @dataclass(frozen=True)
@@ -62,11 +62,17 @@ class RobotAxes:
         names, metres = spec.agent_pos_names, spec.length_unit == "m"
         prefix = "ee_" if metres else ""
         axes = [axis for axis in "xyz" if prefix + axis in names]
-        return cls(spec.name, spec.gym_id, [names.index(prefix + a) for a in axes],
-                   [names.index(f"{prefix}v{a}") for a in axes], [spec.action_names.index(f"target_{a}") for a in axes],
-                   unit="mm" if metres else "px", scale=1000.0 if metres else 1.0,
-                   # Block2D's kinematic ego reads exactly 0 when stopped; the OSC holding a pose < 1e-4 m/s.
-                   rest_speed=0.005 if metres else 1.0)
+        return cls(
+            spec.name,
+            spec.gym_id,
+            [names.index(prefix + a) for a in axes],
+            [names.index(f"{prefix}v{a}") for a in axes],
+            [spec.action_names.index(f"target_{a}") for a in axes],
+            unit="mm" if metres else "px",
+            scale=1000.0 if metres else 1.0,
+            # Block2D's kinematic ego reads exactly 0 when stopped; the OSC holding a pose < 1e-4 m/s.
+            rest_speed=0.005 if metres else 1.0,
+        )
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         return np.linalg.norm(a - b, axis=-1) * self.scale
@@ -114,7 +120,9 @@ def copy_baseline_l1(root: Path) -> float:
 FRAME_KINDS = ("start at rest", "wait at rest", "in contact", "moving")
 
 
-def frame_kinds(axes: RobotAxes, state: np.ndarray, action: np.ndarray, contact: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+def frame_kinds(
+    axes: RobotAxes, state: np.ndarray, action: np.ndarray, contact: np.ndarray, offsets: np.ndarray
+) -> np.ndarray:
     """Kind of every frame: 0 a stage starts at rest, 1 waits at rest, 2 in contact, 3 moving.
 
     "At rest" is a robot slower than ``axes.rest_speed``; a stage starts at a changepoint, the
@@ -125,13 +133,16 @@ def frame_kinds(axes: RobotAxes, state: np.ndarray, action: np.ndarray, contact:
     return np.select([rest & changed, rest & ~contact, contact], [0, 1, 2], default=3)
 
 
-def fit_by_frame_kind(axes: RobotAxes, policy, preprocess, postprocess, root: Path, per_kind: int = 200,
-                      seed: int = 0) -> dict:
+def fit_by_frame_kind(
+    axes: RobotAxes, policy, preprocess, postprocess, root: Path, per_kind: int = 200, seed: int = 0
+) -> dict:
     """First-step waypoint error (``axes.unit``) per frame kind; the goal is the segmented dataset's
     ``observation.goal`` (the object state after the frame's interaction), as in evaluation."""
     columns = [F.OBS_STATE, F.OBS_ENV_STATE, F.OBS_GOAL, F.ACTION, F.CONTACT_SMOOTHED, "episode_index"]
     tables = [pq.read_table(path, columns=columns) for path in sorted(root.glob("data/*/*.parquet"))]
-    data = {key: np.concatenate([np.stack(t.column(key).to_numpy(zero_copy_only=False)) for t in tables]) for key in columns}
+    data = {
+        key: np.concatenate([np.stack(t.column(key).to_numpy(zero_copy_only=False)) for t in tables]) for key in columns
+    }
     episode = data["episode_index"].reshape(-1)
     offsets = np.r_[np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]]), len(episode)]
     contact = data[F.CONTACT_SMOOTHED].reshape(-1).astype(bool)
@@ -189,8 +200,9 @@ def posterior_plan(policy, preprocess, observations: list[dict], contacts: np.nd
         return policy.posterior(states).mean
 
 
-def rollout(axes: RobotAxes, policy, preprocess, postprocess, task: str, seed: int,
-            plan: torch.Tensor | None = None) -> dict:
+def rollout(
+    axes: RobotAxes, policy, preprocess, postprocess, task: str, seed: int, plan: torch.Tensor | None = None
+) -> dict:
     """One evaluation episode (a fresh env, as lerobot-eval's): success, robot speed, the first waypoint."""
     env = gym.make(axes.gym_id, task=task, render_mode=None)
     obs, _ = env.reset(seed=seed)
@@ -231,15 +243,23 @@ def diagnose(axes: RobotAxes, checkpoint: str, loaded, tasks: list[str], episode
         for episode in range(episodes):
             episode_seed = seed + episode
             observations, _, contacts = demo_states(axes, task, episode_seed)
-            row = {"prior": rollout(axes, policy, preprocess, postprocess, task, episode_seed),
-                   "demo_speed": demo_speed(axes, observations)}
+            row = {
+                "prior": rollout(axes, policy, preprocess, postprocess, task, episode_seed),
+                "demo_speed": demo_speed(axes, observations),
+            }
             if latent:
                 plan = posterior_plan(policy, preprocess, observations, contacts)
                 row["posterior"] = rollout(axes, policy, preprocess, postprocess, task, episode_seed, plan)
             rows.append(row)
         results[task] = summarise(rows)
-    return {"checkpoint": checkpoint, "policy": policy.config.type, "world": axes.world, "distance_unit": axes.unit,
-            "episodes_per_task": episodes, "tasks": results}
+    return {
+        "checkpoint": checkpoint,
+        "policy": policy.config.type,
+        "world": axes.world,
+        "distance_unit": axes.unit,
+        "episodes_per_task": episodes,
+        "tasks": results,
+    }
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -254,28 +274,42 @@ def print_report(report: dict) -> None:
     tasks, unit = report["tasks"], report["distance_unit"]
     latent = "posterior" in next(iter(tasks.values()))
     header = "task            success(prior)" + ("  success(posterior)" if latent else "")
-    print(f"\n{report['policy']} at {report['checkpoint']} in {report['world']} "
-          f"({report['episodes_per_task']} episodes per task)")
-    print(header + f"  1st waypoint: err / from robot / demo's from robot ({unit})  robot speed / demo speed ({unit}/s)")
+    print(
+        f"\n{report['policy']} at {report['checkpoint']} in {report['world']} "
+        f"({report['episodes_per_task']} episodes per task)"
+    )
+    print(
+        header + f"  1st waypoint: err / from robot / demo's from robot ({unit})  robot speed / demo speed ({unit}/s)"
+    )
     for task, row in tasks.items():
         line = f"{task:<15} {row['prior']['success']:>13.0%}"
         if latent:
             line += f"  {row['posterior']['success']:>18.0%}"
         p = row["prior"]
-        waypoint = (f"{p['first_waypoint_error']:.1f} / {p['first_waypoint_from_robot']:.1f} / "
-                    f"{p['demo_first_waypoint_from_robot']:.1f}")
+        waypoint = (
+            f"{p['first_waypoint_error']:.1f} / {p['first_waypoint_from_robot']:.1f} / "
+            f"{p['demo_first_waypoint_from_robot']:.1f}"
+        )
         line += f"  {waypoint:>52}  {p['speed']:>15.1f} / {row['demo_speed']:.1f}"
         print(line)
-    mean = {source: np.mean([row[source]["success"] for row in tasks.values()]) for source in ("prior", "posterior") if source in next(iter(tasks.values()))}
+    mean = {
+        source: np.mean([row[source]["success"] for row in tasks.values()])
+        for source in ("prior", "posterior")
+        if source in next(iter(tasks.values()))
+    }
     print("average success: " + ", ".join(f"{source} z {value:.1%}" for source, value in mean.items()))
     if "copy_baseline_l1" in report:
         print(f"copy baseline (previous action held) L1 on the dataset, normalised: {report['copy_baseline_l1']:.3f}")
     if "fit_by_frame_kind" in report:
-        print(f"first-step waypoint on training frames ({unit}): error of the policy / of 'stay where you are'; "
-              "policy's distance from the robot")
+        print(
+            f"first-step waypoint on training frames ({unit}): error of the policy / of 'stay where you are'; "
+            "policy's distance from the robot"
+        )
         for name, row in report["fit_by_frame_kind"].items():
-            print(f"  {name:<14} {row['policy_error']:>6.1f} / {row['stay_error']:>5.1f}; "
-                  f"{row['policy_from_robot']:>5.1f}  ({row['frames']} frames)")
+            print(
+                f"  {name:<14} {row['policy_error']:>6.1f} / {row['stay_error']:>5.1f}; "
+                f"{row['policy_from_robot']:>5.1f}  ({row['frames']} frames)"
+            )
 
 
 def checkpoint_world(checkpoint: str, asked: str | None) -> tuple[str | None, str | None]:
@@ -297,7 +331,9 @@ def checkpoint_world(checkpoint: str, asked: str | None) -> tuple[str | None, st
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="plato-diagnose", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="plato-diagnose", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--checkpoint", required=True, help="a pretrained_model folder")
     parser.add_argument("--world", choices=sorted(WORLDS), help="the world to roll out in (default: the checkpoint's)")
     parser.add_argument("--dataset", type=Path, help="the training dataset's root, for the copy baseline")
@@ -309,11 +345,15 @@ def main(argv: list[str] | None = None) -> None:
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
     if not (Path(args.checkpoint) / "config.json").exists():
-        parser.error(f"{args.checkpoint} has no config.json: pass a checkpoint's pretrained_model folder, "
-                     "e.g. outputs/plato/checkpoints/last/pretrained_model")
+        parser.error(
+            f"{args.checkpoint} has no config.json: pass a checkpoint's pretrained_model folder, "
+            "e.g. outputs/plato/checkpoints/last/pretrained_model"
+        )
     if args.dataset is not None and not (args.dataset / "meta" / "stats.json").exists():
-        parser.error(f"{args.dataset} is not a LeRobotDataset with statistics (no meta/stats.json): pass the "
-                     "segmented play the checkpoint was trained on (plato-segment's --output)")
+        parser.error(
+            f"{args.dataset} is not a LeRobotDataset with statistics (no meta/stats.json): pass the "
+            "segmented play the checkpoint was trained on (plato-segment's --output)"
+        )
     world, problem = checkpoint_world(args.checkpoint, args.world)
     if world is None:
         parser.error(f"{args.checkpoint}: {problem}")
@@ -327,11 +367,15 @@ def main(argv: list[str] | None = None) -> None:
 
         names = json.loads((args.dataset / "meta" / "info.json").read_text())["features"]
         if F.OBS_GOAL not in names or F.CONTACT_SMOOTHED not in names:
-            parser.error(f"{args.dataset} is not segmented: run `plato-segment --input {args.dataset} --output <new root>`")
+            parser.error(
+                f"{args.dataset} is not segmented: run `plato-segment --input {args.dataset} --output <new root>`"
+            )
         layout = next(layout for layout in known_layouts() if layout.world == world)
         if not dataset_has_layout(names, layout):
-            parser.error(f"{args.dataset} is not {spec.title} play (its {F.OBS_STATE} / {F.OBS_ENV_STATE} are not "
-                         f"{spec.title}'s): pass the {spec.title} play the checkpoint was trained on")
+            parser.error(
+                f"{args.dataset} is not {spec.title} play (its {F.OBS_STATE} / {F.OBS_ENV_STATE} are not "
+                f"{spec.title}'s): pass the {spec.title} play the checkpoint was trained on"
+            )
     torch.set_num_threads(1)
     axes = RobotAxes.of(spec)
     loaded = load_policy(args.checkpoint)

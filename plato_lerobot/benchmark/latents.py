@@ -19,7 +19,6 @@ import torch
 
 from plato_lerobot.benchmark.presets import METHOD_NAMES
 
-
 # --- exact t-SNE (van der Maaten & Hinton 2008), O(n^2), for a few hundred points ----------
 
 
@@ -98,7 +97,7 @@ def primitive_labels(root: Path) -> np.ndarray:
     files = sorted(Path(root).glob("data/*/*.parquet"))
     table = pa.concat_tables(pq.read_table(f, columns=["index", "task_index"]) for f in files).sort_by("index")
     tasks = pq.read_table(Path(root) / "meta" / "tasks.parquet").to_pandas()
-    names = {int(i): str(name) for name, i in zip(tasks.index, tasks["task_index"])}
+    names = {int(i): str(name) for name, i in zip(tasks.index, tasks["task_index"], strict=True)}
     return np.array([names.get(int(i), "?") for i in table.column("task_index").to_numpy()])
 
 
@@ -108,7 +107,6 @@ def posterior_latents(checkpoint: Path, frames, window: np.ndarray) -> np.ndarra
     from lerobot.processor import NormalizerProcessorStep
 
     from plato_lerobot.policies.common.batching import NormalisedFrames
-
     from plato_lerobot.policies.common.checkpoint_check import require_safe_checkpoint
 
     require_safe_checkpoint(checkpoint)  # before LeRobot instantiates the processor steps it names
@@ -123,8 +121,15 @@ def posterior_latents(checkpoint: Path, frames, window: np.ndarray) -> np.ndarra
         return policy.posterior(windows.states).mean.cpu().numpy()
 
 
-def latent_figure(checkpoints: dict[str, Path], heldout_root: Path, path: Path, max_points: int = 300,
-                  horizon: int = 20, soft_boundary: int = 10, which: str = "held-out") -> Path | None:
+def latent_figure(
+    checkpoints: dict[str, Path],
+    heldout_root: Path,
+    path: Path,
+    max_points: int = 300,
+    horizon: int = 20,
+    soft_boundary: int = 10,
+    which: str = "held-out",
+) -> Path | None:
     """One t-SNE panel per method (PLATO, Play-LMP), points coloured by primitive."""
     import matplotlib
 
@@ -140,7 +145,7 @@ def latent_figure(checkpoints: dict[str, Path], heldout_root: Path, path: Path, 
     colours = plt.get_cmap("tab10")
     fig, axes = plt.subplots(1, len(checkpoints), figsize=(4.2 * len(checkpoints), 4.2), squeeze=False)
     embeddings = {}
-    for ax, (method, checkpoint) in zip(axes[0], checkpoints.items()):
+    for ax, (method, checkpoint) in zip(axes[0], checkpoints.items(), strict=True):
         z = posterior_latents(checkpoint, frames, window)
         y = tsne(z)
         embeddings[method] = y
@@ -154,5 +159,5 @@ def latent_figure(checkpoints: dict[str, Path], heldout_root: Path, path: Path, 
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    np.savez(Path(path).with_suffix(".npz"), labels=labels, **{m: e for m, e in embeddings.items()})
+    np.savez(Path(path).with_suffix(".npz"), labels=labels, **dict(embeddings.items()))
     return Path(path)

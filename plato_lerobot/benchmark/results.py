@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from plato_lerobot.benchmark.presets import METHOD_NAMES, PAPER, paper_value, task_title
+from plato_lerobot.benchmark.presets import METHOD_NAMES, paper_value, task_title
+from plato_lerobot.worlds.registry import WORLDS
 
 SEGMENTATION_TEXT = {  # how the play was segmented (Preset.segmentation)
     "contact": "segmented at contact (the recorded sensor)",
@@ -33,8 +34,16 @@ def fmt(mean: float, se: float | None) -> str:
     return f"{mean:.1f} ({se:.1f})" if se is not None else f"{mean:.1f}"
 
 
-def aggregate(world: str, tasks: list[str], methods: list[str], trainings: list[dict], evals: list[dict],
-              preset: dict, copy_baseline_l1: float | None = None, diagnoses: list[dict] | None = None) -> dict:
+def aggregate(
+    world: str,
+    tasks: list[str],
+    methods: list[str],
+    trainings: list[dict],
+    evals: list[dict],
+    preset: dict,
+    copy_baseline_l1: float | None = None,
+    diagnoses: list[dict] | None = None,
+) -> dict:
     """Everything results.* show: per method x task success % mean (se) over seeds, paper values, timing,
     and the plato-diagnose summary where there is one."""
     rows = []
@@ -47,27 +56,50 @@ def aggregate(world: str, tasks: list[str], methods: list[str], trainings: list[
             episodes = sum(r["tasks"][task]["n_episodes"] for r in runs if task in r["tasks"])
             mean, se = mean_se(values)
             paper = paper_value(world, method, task)
-            per_task[task] = {"mean": mean, "se": se, "per_seed": values, "n_seeds": len(values),
-                              "n_episodes": episodes, "paper_mean": paper[0] if paper else None,
-                              "paper_se": paper[1] if paper else None}
+            per_task[task] = {
+                "mean": mean,
+                "se": se,
+                "per_seed": values,
+                "n_seeds": len(values),
+                "n_episodes": episodes,
+                "paper_mean": paper[0] if paper else None,
+                "paper_se": paper[1] if paper else None,
+            }
         means = [v["mean"] for v in per_task.values() if v["mean"] == v["mean"]]
         train_s = mean_se([t["train_s"] for t in trains])
         sps = mean_se([t["samples_per_s"] for t in trains])
-        rows.append({
-            "method": method, "name": METHOD_NAMES.get(method, method), "seeds": sorted(r["seed"] for r in runs),
-            "tasks": per_task, "average": float(np.mean(means)) if means else float("nan"),
-            "train_s_mean": train_s[0], "train_s_se": train_s[1], "samples_per_s_mean": sps[0],
-            "samples_per_s_se": sps[1], "steps": trains[0]["steps"] if trains else None,
-            "batch_size": trains[0]["batch_size"] if trains else None,
-            "eval_s_mean": mean_se([r["eval_s"] for r in runs])[0],
-            "final_l1_mean": mean_se([t["final_l1"] for t in trains if t.get("final_l1") is not None])[0],
-            "data_fraction_mean": mean_se([t["data_fraction"] for t in trains if t.get("data_fraction") is not None])[0],
-            "windows_per_frame": trains[0].get("windows_per_frame", 1) if trains else 1,
-            "policy_flags": trains[0].get("policy_flags", []) if trains else [],
-            "diagnose": summarise_diagnoses([d for d in diagnoses or [] if d["method"] == method]),
-        })
-    return {"world": world, "tasks": tasks, "titles": [task_title(world, t) for t in tasks], "preset": preset,
-            "paper_source": PAPER.get(world, {}).get("source"), "methods": rows, "copy_baseline_l1": copy_baseline_l1}
+        rows.append(
+            {
+                "method": method,
+                "name": METHOD_NAMES.get(method, method),
+                "seeds": sorted(r["seed"] for r in runs),
+                "tasks": per_task,
+                "average": float(np.mean(means)) if means else float("nan"),
+                "train_s_mean": train_s[0],
+                "train_s_se": train_s[1],
+                "samples_per_s_mean": sps[0],
+                "samples_per_s_se": sps[1],
+                "steps": trains[0]["steps"] if trains else None,
+                "batch_size": trains[0]["batch_size"] if trains else None,
+                "eval_s_mean": mean_se([r["eval_s"] for r in runs])[0],
+                "final_l1_mean": mean_se([t["final_l1"] for t in trains if t.get("final_l1") is not None])[0],
+                "data_fraction_mean": mean_se(
+                    [t["data_fraction"] for t in trains if t.get("data_fraction") is not None]
+                )[0],
+                "windows_per_frame": trains[0].get("windows_per_frame", 1) if trains else 1,
+                "policy_flags": trains[0].get("policy_flags", []) if trains else [],
+                "diagnose": summarise_diagnoses([d for d in diagnoses or [] if d["method"] == method]),
+            }
+        )
+    return {
+        "world": world,
+        "tasks": tasks,
+        "titles": [task_title(world, t) for t in tasks],
+        "preset": preset,
+        "paper_source": WORLDS[world].paper.source if WORLDS[world].paper else None,
+        "methods": rows,
+        "copy_baseline_l1": copy_baseline_l1,
+    }
 
 
 def summarise_diagnoses(reports: list[dict]) -> dict | None:
@@ -81,10 +113,15 @@ def summarise_diagnoses(reports: list[dict]) -> dict | None:
         return float(np.mean(values)) if values else None
 
     prior, posterior = average("prior", "success"), average("posterior", "success")
-    return {"seeds": sorted(r["seed"] for r in reports), "episodes_per_task": reports[0]["episodes_per_task"],
-            "prior_success": 100.0 * prior, "posterior_success": None if posterior is None else 100.0 * posterior,
-            "robot_speed": average("prior", "speed"), "unit": reports[0].get("distance_unit", "px"),
-            "demo_speed": float(np.mean([row["demo_speed"] for r in reports for row in r["tasks"].values()]))}
+    return {
+        "seeds": sorted(r["seed"] for r in reports),
+        "episodes_per_task": reports[0]["episodes_per_task"],
+        "prior_success": 100.0 * prior,
+        "posterior_success": None if posterior is None else 100.0 * posterior,
+        "robot_speed": average("prior", "speed"),
+        "unit": reports[0].get("distance_unit", "px"),
+        "demo_speed": float(np.mean([row["demo_speed"] for r in reports for row in r["tasks"].values()])),
+    }
 
 
 def markdown(results: dict) -> str:
@@ -97,7 +134,11 @@ def markdown(results: dict) -> str:
         f"episodes per task and seed (`lerobot-eval`); **paper** rows: "
         f"{results['paper_source'] or 'none for this world'}. Play: {preset['hours_of_play']} h scripted, "
         f"{SEGMENTATION_TEXT[preset.get('segmentation', 'contact')]}"
-        + (f", {preset['false_contact']:g} % of the interactions made false contacts" if preset.get("false_contact") else "")
+        + (
+            f", {preset['false_contact']:g} % of the interactions made false contacts"
+            if preset.get("false_contact")
+            else ""
+        )
         + ".",
         "",
         "| method | " + " | ".join(titles) + " | avg |",
@@ -107,46 +148,70 @@ def markdown(results: dict) -> str:
         cells = [fmt(row["tasks"][t]["mean"], row["tasks"][t]["se"]) for t in tasks]
         lines.append(f"| {row['name']} (ours) | " + " | ".join(cells) + f" | {fmt(row['average'], None)} |")
         if any(row["tasks"][t]["paper_mean"] is not None for t in tasks):
-            paper = [fmt(row["tasks"][t]["paper_mean"], row["tasks"][t]["paper_se"])
-                     if row["tasks"][t]["paper_mean"] is not None else "-" for t in tasks]
+            paper = [
+                fmt(row["tasks"][t]["paper_mean"], row["tasks"][t]["paper_se"])
+                if row["tasks"][t]["paper_mean"] is not None
+                else "-"
+                for t in tasks
+            ]
             avg = np.mean([row["tasks"][t]["paper_mean"] for t in tasks if row["tasks"][t]["paper_mean"] is not None])
             lines.append(f"| {row['name']} (paper) | " + " | ".join(paper) + f" | {avg:.1f} |")
     copy_l1 = results.get("copy_baseline_l1")
-    lines += ["", "| method | steps x batch (x windows per frame) | training time (s) | samples/s | LeRobot data share "
-              "of a step | eval time per seed (s) | final training L1 |", "|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "| method | steps x batch (x windows per frame) | training time (s) | samples/s | LeRobot data share "
+        "of a step | eval time per seed (s) | final training L1 |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for row in results["methods"]:
         l1, data = row.get("final_l1_mean"), row.get("data_fraction_mean")
         k = row.get("windows_per_frame", 1)
-        lines.append(f"| {row['name']} | {row['steps']} x {row['batch_size']}{f' x {k}' if k > 1 else ''} | "
-                     f"{fmt(row['train_s_mean'], row['train_s_se'])} | "
-                     f"{fmt(row['samples_per_s_mean'], row['samples_per_s_se'])} | "
-                     f"{'-' if data is None or data != data else f'{data:.0%}'} | {row['eval_s_mean']:.0f} | "
-                     f"{'-' if l1 is None or l1 != l1 else f'{l1:.3f}'} |")
+        lines.append(
+            f"| {row['name']} | {row['steps']} x {row['batch_size']}{f' x {k}' if k > 1 else ''} | "
+            f"{fmt(row['train_s_mean'], row['train_s_se'])} | "
+            f"{fmt(row['samples_per_s_mean'], row['samples_per_s_se'])} | "
+            f"{'-' if data is None or data != data else f'{data:.0%}'} | {row['eval_s_mean']:.0f} | "
+            f"{'-' if l1 is None or l1 != l1 else f'{l1:.3f}'} |"
+        )
     diagnosed = [row for row in results["methods"] if row.get("diagnose")]
     if diagnosed:
         first = diagnosed[0]["diagnose"]
-        lines += ["", f"`plato-diagnose`, {first['episodes_per_task']} episodes per task and seed, averaged over tasks "
-                  "and seeds: success with the prior's z (what `lerobot-eval` measures, on other start states) and "
-                  "with the posterior's z of the goal demo's interaction (a gap: a weak prior); the mean speed of "
-                  "the robot (Block2D's ego, the Panda's end-effector) in the rollouts against the goal demos'.", "",
-                  f"| method | success, prior z (%) | success, posterior z (%) | robot speed ({first['unit']}/s) | "
-                  f"goal demos ({first['unit']}/s) |",
-                  "|---|---|---|---|---|"]
+        lines += [
+            "",
+            f"`plato-diagnose`, {first['episodes_per_task']} episodes per task and seed, averaged over tasks "
+            "and seeds: success with the prior's z (what `lerobot-eval` measures, on other start states) and "
+            "with the posterior's z of the goal demo's interaction (a gap: a weak prior); the mean speed of "
+            "the robot (Block2D's ego, the Panda's end-effector) in the rollouts against the goal demos'.",
+            "",
+            f"| method | success, prior z (%) | success, posterior z (%) | robot speed ({first['unit']}/s) | "
+            f"goal demos ({first['unit']}/s) |",
+            "|---|---|---|---|---|",
+        ]
         for row in diagnosed:
             d = row["diagnose"]
             posterior = "-" if d["posterior_success"] is None else f"{d['posterior_success']:.1f}"
-            lines.append(f"| {row['name']} | {d['prior_success']:.1f} | {posterior} | {d['robot_speed']:.1f} | "
-                         f"{d['demo_speed']:.1f} |")
+            lines.append(
+                f"| {row['name']} | {d['prior_success']:.1f} | {posterior} | {d['robot_speed']:.1f} | "
+                f"{d['demo_speed']:.1f} |"
+            )
     if copy_l1 is not None:
-        lines += ["", f"Copy baseline (the previous action held) on the training play: normalised L1 {copy_l1:.3f}. "
-                  "A policy whose training L1 is near it has learned little beyond copying."]
+        lines += [
+            "",
+            f"Copy baseline (the previous action held) on the training play: normalised L1 {copy_l1:.3f}. "
+            "A policy whose training L1 is near it has learned little beyond copying.",
+        ]
     if any(row["method"] == "gc_act" for row in results["methods"]):
-        lines += ["", "GC-ACT's L1 is ACT's own `l1_loss`, over its whole action chunk (the next 20 frames), not one "
-                  "frame; GC-Diffusion logs only its denoising loss. One sample: a window of frames for our policies, "
-                  "one frame with its action chunk for ACT and Diffusion Policy."]
+        lines += [
+            "",
+            "GC-ACT's L1 is ACT's own `l1_loss`, over its whole action chunk (the next 20 frames), not one "
+            "frame; GC-Diffusion logs only its denoising loss. One sample: a window of frames for our policies, "
+            "one frame with its action chunk for ACT and Diffusion Policy.",
+        ]
     lines += ["", "Settings beyond the defaults (`--policy.*`):", ""]
-    lines += [f"- {row['name']}: " + (" ".join(f"`{f}`" for f in row.get("policy_flags", [])) or "defaults")
-              for row in results["methods"]]
+    lines += [
+        f"- {row['name']}: " + (" ".join(f"`{f}`" for f in row.get("policy_flags", [])) or "defaults")
+        for row in results["methods"]
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -157,14 +222,39 @@ def write_all(results: dict, out: Path) -> dict[str, Path]:
     paths["json"].write_text(json.dumps(results, indent=2, default=float))
     with open(paths["csv"], "w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["world", "method", "task", "success_mean", "success_se", "n_seeds", "n_episodes",
-                         "paper_mean", "paper_se", "train_s_mean", "samples_per_s_mean"])
+        writer.writerow(
+            [
+                "world",
+                "method",
+                "task",
+                "success_mean",
+                "success_se",
+                "n_seeds",
+                "n_episodes",
+                "paper_mean",
+                "paper_se",
+                "train_s_mean",
+                "samples_per_s_mean",
+            ]
+        )
         for row in results["methods"]:
             for task in results["tasks"]:
                 v = row["tasks"][task]
-                writer.writerow([results["world"], row["method"], task, _num(v["mean"]), _num(v["se"]), v["n_seeds"],
-                                 v["n_episodes"], _num(v["paper_mean"]), _num(v["paper_se"]),
-                                 _num(row["train_s_mean"]), _num(row["samples_per_s_mean"])])
+                writer.writerow(
+                    [
+                        results["world"],
+                        row["method"],
+                        task,
+                        _num(v["mean"]),
+                        _num(v["se"]),
+                        v["n_seeds"],
+                        v["n_episodes"],
+                        _num(v["paper_mean"]),
+                        _num(v["paper_se"]),
+                        _num(row["train_s_mean"]),
+                        _num(row["samples_per_s_mean"]),
+                    ]
+                )
     paths["bars"] = bar_chart(results, out / "success_bars.png")
     return paths
 
@@ -192,8 +282,15 @@ def bar_chart(results: dict, path: Path) -> Path:
         ax.bar(offset, means, width, yerr=errors, capsize=2, color=colours(i), label=row["name"])
         paper = [row["tasks"][t]["paper_mean"] for t in tasks]
         if any(p is not None for p in paper):
-            ax.scatter(offset, [np.nan if p is None else p for p in paper], marker="D", s=14, color="black",
-                       zorder=3, label="paper" if i == 0 else None)
+            ax.scatter(
+                offset,
+                [np.nan if p is None else p for p in paper],
+                marker="D",
+                s=14,
+                color="black",
+                zorder=3,
+                label="paper" if i == 0 else None,
+            )
     ax.set_xticks(x, titles)
     ax.set_ylim(0, 105)
     ax.set_ylabel("success %")

@@ -33,13 +33,14 @@ import sys
 import threading
 import time
 from dataclasses import asdict, dataclass
+from importlib.resources.abc import Traversable
 from pathlib import Path
 
-from plato_lerobot.benchmark.presets import PLAY_METHODS, WORLDS, Preset
+from plato_lerobot.benchmark.presets import PLAY_METHODS, Preset
 from plato_lerobot.datasets.record import SHARDS_DIR
+from plato_lerobot.worlds.registry import WORLDS
 
 BIN = Path(sys.executable).parent
-REPO_CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 LOG_LINE = re.compile(r"step:\S+ .*?updt_s:(?P<updt>[\d.]+) data_s:(?P<data>[\d.]+)")
 # Our policies log ``l1`` (one action per frame); ACT logs ``l1_loss`` over its whole chunk. Both are
 # L1 of normalised actions; Diffusion Policy logs only its denoising loss, so it has no L1.
@@ -47,11 +48,11 @@ L1_LINE = re.compile(r"step:\S+ .*? l1(?:_loss)?:(?P<l1>[\d.]+)")
 PROGRESS = re.compile(r"(\d+)/(\d+) \[")
 
 
-class StageFailed(RuntimeError):
+class StageFailedError(RuntimeError):
     pass
 
 
-class Interrupted(StageFailed):
+class Interrupted(StageFailedError):  # noqa: N818  (a stop, not an error)
     """Ctrl-C or SIGTERM stopped the benchmark; finished stages are kept."""
 
 
@@ -78,8 +79,11 @@ SEGMENTED_BEFORE = {"segmentation": "contact", "false_contact": 0.0}  # what a s
 
 
 def setting_differences(made: dict, wanted: dict) -> list[str]:
-    return [f"{key} {made.get(key)!r} (this run: {wanted[key]!r})" for key in wanted
-            if key in made and made[key] != wanted[key]]
+    return [
+        f"{key} {made.get(key)!r} (this run: {wanted[key]!r})"
+        for key in wanted
+        if key in made and made[key] != wanted[key]
+    ]
 
 
 def command_path(name: str) -> str:
@@ -103,8 +107,8 @@ def child_env() -> dict:
     return env
 
 
-def read_json(path: Path):
-    return json.loads(path.read_text()) if path.exists() else None
+def read_json(path: Path | Traversable):
+    return json.loads(path.read_text()) if path.is_file() else None
 
 
 def write_json(path: Path, value) -> None:
@@ -115,8 +119,7 @@ def write_json(path: Path, value) -> None:
 
 def policy_overrides(world: str, method: str, device: str) -> list[str]:
     """``--policy.<field>=<value>`` for the world's config (configs/<world>/<method>.json), if any."""
-    path = REPO_CONFIGS / WORLDS[world]["configs"] / f"{method}.json"
-    config = read_json(path)
+    config = read_json(WORLDS[world].config(method))
     if not config:
         return []
     flags = []
@@ -133,7 +136,7 @@ def policy_overrides(world: str, method: str, device: str) -> list[str]:
 
 def config_budget(world: str, method: str) -> tuple[int, int]:
     """(steps, batch_size) of the world's config for a method (the paper's scale)."""
-    config = read_json(REPO_CONFIGS / WORLDS[world]["configs"] / f"{method}.json") or {}
+    config = read_json(WORLDS[world].config(method)) or {}
     return int(config.get("steps", 100_000)), int(config.get("batch_size", 1024))
 
 
@@ -165,7 +168,7 @@ class Benchmark:
         self.out, self.world, self.preset, self.quiet = Path(output), world, preset, quiet
         # A retrained run's evaluation and diagnosis are redone with it (their settings name the training's).
         self.redo = set(STAGE_KINDS) if "train" in redo else set(redo)
-        self.env_type = WORLDS[world]["env_type"]
+        self.env_type = WORLDS[world].env_type
         (self.out / "logs").mkdir(parents=True, exist_ok=True)
         self._print_lock = threading.Lock()
         self.single_task_calls = False  # set when the env type refuses --env.task=all
@@ -220,14 +223,26 @@ class Benchmark:
     def stage_settings(self, kind: str, key: RunKey, env_flags: tuple[str, ...] = ()) -> dict:
         """What makes a stage's result: everything that changes it, nothing that only changes its speed."""
         steps, batch = self.budget(key.method)
-        train = {"method": key.method, "seed": key.seed, "steps": steps, "batch_size": batch,
-                 "policy_flags": [*self.policy_flags(key.method), *key.extra_flags], "device": self.preset.device,
-                 "hours_of_play": self.preset.hours_of_play, **self.segmentation()}
+        train = {
+            "method": key.method,
+            "seed": key.seed,
+            "steps": steps,
+            "batch_size": batch,
+            "policy_flags": [*self.policy_flags(key.method), *key.extra_flags],
+            "device": self.preset.device,
+            "hours_of_play": self.preset.hours_of_play,
+            **self.segmentation(),
+        }
         if kind == "train":
             return train
         if kind == "eval":
-            return {"episodes_per_task": self.preset.episodes_per_task, "eval_batch_size": self.eval_batch(),
-                    "env_flags": list(env_flags), "device": self.preset.device, "train": train}
+            return {
+                "episodes_per_task": self.preset.episodes_per_task,
+                "eval_batch_size": self.eval_batch(),
+                "env_flags": list(env_flags),
+                "device": self.preset.device,
+                "train": train,
+            }
         return {"episodes": self.preset.diagnose_episodes, "train": train}
 
     def segmentation(self) -> dict:
@@ -267,7 +282,7 @@ class Benchmark:
         if _STOP.is_set():
             raise Interrupted(f"{label}: stopped (exit {process.returncode}), the benchmark was interrupted")
         if process.returncode:
-            raise StageFailed(f"{label} failed (exit {process.returncode}); last lines of {log}:\n{text[-3000:]}")
+            raise StageFailedError(f"{label} failed (exit {process.returncode}); last lines of {log}:\n{text[-3000:]}")
         return text, seconds
 
     # --- data ----------------------------------------------------------------------------
@@ -288,8 +303,19 @@ class Benchmark:
             for leftover in (raw, raw.with_name(raw.name + SHARDS_DIR)):  # an interrupted recording's
                 shutil.rmtree(leftover, ignore_errors=True)
             self.say(f"  record {hours:g} h of scripted {self.world} play (seed {seed}) -> {raw}")
-            args = [command_path("plato-record"), "--world", self.world, "--hours", str(hours), "--root", str(raw),
-                    "--repo-id", raw_repo, "--seed", str(seed)]
+            args = [
+                command_path("plato-record"),
+                "--world",
+                self.world,
+                "--hours",
+                str(hours),
+                "--root",
+                str(raw),
+                "--repo-id",
+                raw_repo,
+                "--seed",
+                str(seed),
+            ]
             if self.preset.record_workers > 1:
                 args += ["--workers", str(self.preset.record_workers)]
             _, seconds = self.execute(f"record {name}", args, f"record_{name}")
@@ -305,9 +331,20 @@ class Benchmark:
         if not seg_done.exists():
             if segmented.exists():
                 shutil.rmtree(segmented)
-            self.say(f"  segment (by {wanted['segmentation']}, {wanted['false_contact']:g} % false contacts) -> {segmented}")
-            args = [command_path("plato-segment"), "--input", str(raw), "--input-repo-id", raw_repo,
-                    "--output", str(segmented), "--output-repo-id", seg_repo]
+            self.say(
+                f"  segment (by {wanted['segmentation']}, {wanted['false_contact']:g} % false contacts) -> {segmented}"
+            )
+            args = [
+                command_path("plato-segment"),
+                "--input",
+                str(raw),
+                "--input-repo-id",
+                raw_repo,
+                "--output",
+                str(segmented),
+                "--output-repo-id",
+                seg_repo,
+            ]
             if wanted["segmentation"] == "motion":
                 args.append("--from-motion")
             if wanted["false_contact"]:
@@ -370,12 +407,23 @@ class Benchmark:
             root, repo_id = dataset
             save_freq = steps if steps <= 2000 else max(steps // 4, 1)
             args = [
-                command_path("lerobot-train"), f"--policy.type={key.method}", f"--dataset.repo_id={repo_id}",
-                f"--dataset.root={root}", *self.policy_flags(key.method), *key.extra_flags,
-                f"--policy.device={self.preset.device}", "--policy.push_to_hub=false", f"--batch_size={batch}",
-                f"--steps={steps}", f"--save_freq={save_freq}", f"--log_freq={min(self.preset.log_freq, steps)}",
-                f"--num_workers={self.preset.num_workers}", f"--seed={key.seed}", f"--output_dir={out}",
-                f"--job_name={key.folder}_seed{key.seed}", "--wandb.enable=false",
+                command_path("lerobot-train"),
+                f"--policy.type={key.method}",
+                f"--dataset.repo_id={repo_id}",
+                f"--dataset.root={root}",
+                *self.policy_flags(key.method),
+                *key.extra_flags,
+                f"--policy.device={self.preset.device}",
+                "--policy.push_to_hub=false",
+                f"--batch_size={batch}",
+                f"--steps={steps}",
+                f"--save_freq={save_freq}",
+                f"--log_freq={min(self.preset.log_freq, steps)}",
+                f"--num_workers={self.preset.num_workers}",
+                f"--seed={key.seed}",
+                f"--output_dir={out}",
+                f"--job_name={key.folder}_seed{key.seed}",
+                "--wandb.enable=false",
             ]
             resumed = False
             write_json(started_with, {"settings": settings})
@@ -383,10 +431,19 @@ class Benchmark:
         text, seconds = self.execute(f"train {key.name}", args, log_name, progress=True)
         l1 = [float(m["l1"]) for line in text.splitlines() if (m := L1_LINE.search(line))]
         windows = self.windows_per_frame(key.method)
-        result = {"method": key.method, "seed": key.seed, "steps": steps, "batch_size": batch,
-                  "train_s": seconds, "resumed": resumed, "policy_flags": settings["policy_flags"],
-                  "windows_per_frame": windows, "final_l1": l1[-1] if l1 else None,
-                  **throughput(text, batch * windows, steps, seconds), "settings": settings}
+        result = {
+            "method": key.method,
+            "seed": key.seed,
+            "steps": steps,
+            "batch_size": batch,
+            "train_s": seconds,
+            "resumed": resumed,
+            "policy_flags": settings["policy_flags"],
+            "windows_per_frame": windows,
+            "final_l1": l1[-1] if l1 else None,
+            **throughput(text, batch * windows, steps, seconds),
+            "settings": settings,
+        }
         write_json(done, result)
         self.say(f"    done in {seconds:.0f} s, {result['samples_per_s']:.0f} samples/s")
         return result
@@ -411,11 +468,12 @@ class Benchmark:
         log_name = f"{label}_{key.folder}_seed{key.seed}"
         try:
             if self.single_task_calls:
-                raise StageFailed("task 'all' not supported (seen before)")
-            _, seconds = self.execute(f"eval {key.name}", self.eval_args(key, "all", n, batch, out, env_flags), log_name,
-                                      progress=True)
+                raise StageFailedError("task 'all' not supported (seen before)")
+            _, seconds = self.execute(
+                f"eval {key.name}", self.eval_args(key, "all", n, batch, out, env_flags), log_name, progress=True
+            )
             info = json.loads((out / "eval_info.json").read_text())
-        except StageFailed as error:
+        except StageFailedError as error:
             if "'all'" not in str(error):
                 raise
             # An env type without multi-task support: one lerobot-eval call per task.
@@ -423,8 +481,12 @@ class Benchmark:
             self.say("    this env type takes one task per call: one lerobot-eval call per task")
             seconds, info = 0.0, {"per_task": [], "per_group": {}, "overall": {}}
             for task in self.tasks:
-                _, took = self.execute(f"eval {key.name} {task}", self.eval_args(key, task, n, batch, out / task, env_flags),
-                                       f"{log_name}_{task}", progress=True)
+                _, took = self.execute(
+                    f"eval {key.name} {task}",
+                    self.eval_args(key, task, n, batch, out / task, env_flags),
+                    f"{log_name}_{task}",
+                    progress=True,
+                )
                 seconds += took
                 part = json.loads((out / task / "eval_info.json").read_text())
                 for entry in part["per_task"]:
@@ -432,8 +494,15 @@ class Benchmark:
                 info["per_group"][task] = part["overall"]
             successes = [s for e in info["per_task"] for s in e["metrics"]["successes"]]
             info["overall"] = {"pc_success": 100.0 * sum(successes) / max(len(successes), 1)}
-        result = {"method": key.method, "seed": key.seed, "variant": key.variant, "env_flags": list(env_flags),
-                  "eval_s": seconds, **parse_eval_info(info), "settings": settings}
+        result = {
+            "method": key.method,
+            "seed": key.seed,
+            "variant": key.variant,
+            "env_flags": list(env_flags),
+            "eval_s": seconds,
+            **parse_eval_info(info),
+            "settings": settings,
+        }
         write_json(done, result)
         summary = ", ".join(f"{t} {v['success']:.0%}" for t, v in result["tasks"].items())
         self.say(f"    done in {seconds:.0f} s: {summary}")
@@ -454,28 +523,44 @@ class Benchmark:
             return report
         self.say(f"  diagnose {key.name}: {episodes} episodes per task with the prior's and the posterior's z")
         tmp = run / "diagnose.partial.json"  # write_json uses diagnose.json.tmp
-        self.execute(f"diagnose {key.name}", [command_path("plato-diagnose"), f"--checkpoint={self.checkpoint(key)}",
-                                             f"--world={self.world}", f"--episodes={episodes}", f"--output={tmp}"],
-                     f"diagnose_{key.folder}_seed{key.seed}", progress=True)
+        self.execute(
+            f"diagnose {key.name}",
+            [
+                command_path("plato-diagnose"),
+                f"--checkpoint={self.checkpoint(key)}",
+                f"--world={self.world}",
+                f"--episodes={episodes}",
+                f"--output={tmp}",
+            ],
+            f"diagnose_{key.folder}_seed{key.seed}",
+            progress=True,
+        )
         report = {"method": key.method, "seed": key.seed, **read_json(tmp), "settings": settings}
         write_json(done, report)
         tmp.unlink()
         return report
 
-    def eval_args(self, key: RunKey, task: str, n: int, batch: int, out: Path, env_flags: tuple[str, ...] = ()) -> list[str]:
+    def eval_args(
+        self, key: RunKey, task: str, n: int, batch: int, out: Path, env_flags: tuple[str, ...] = ()
+    ) -> list[str]:
         return [
-            command_path("lerobot-eval"), f"--policy.path={self.checkpoint(key)}", f"--env.type={self.env_type}",
-            f"--env.task={task}", f"--eval.n_episodes={n}", f"--eval.batch_size={batch}",
+            command_path("lerobot-eval"),
+            f"--policy.path={self.checkpoint(key)}",
+            f"--env.type={self.env_type}",
+            f"--env.task={task}",
+            f"--eval.n_episodes={n}",
+            f"--eval.batch_size={batch}",
             # Async envs spawn one forkserver process per env and task: minutes of imports on 2 cores.
-            "--eval.use_async_envs=false", f"--policy.device={self.preset.device}", f"--output_dir={out}",
-            f"--seed={100_000 + key.seed}", *env_flags,
+            "--eval.use_async_envs=false",
+            f"--policy.device={self.preset.device}",
+            f"--output_dir={out}",
+            f"--seed={100_000 + key.seed}",
+            *env_flags,
         ]
 
     @property
     def tasks(self) -> list[str]:
-        import importlib
-
-        return list(importlib.import_module(WORLDS[self.world]["module"]).TASKS)
+        return list(WORLDS[self.world].tasks())
 
 
 def throughput(log: str, samples: int, steps: int, seconds: float) -> dict:
@@ -486,8 +571,11 @@ def throughput(log: str, samples: int, steps: int, seconds: float) -> dict:
     if windows:
         data_s = sum(float(m["data"]) for m in windows) / len(windows)
         step_s = sum(float(m["updt"]) for m in windows) / len(windows) + data_s
-        return {"step_s": step_s, "samples_per_s": samples / step_s if step_s > 0 else float("nan"),
-                "data_fraction": data_s / step_s if step_s > 0 else float("nan")}
+        return {
+            "step_s": step_s,
+            "samples_per_s": samples / step_s if step_s > 0 else float("nan"),
+            "data_fraction": data_s / step_s if step_s > 0 else float("nan"),
+        }
     return {"step_s": seconds / max(steps, 1), "samples_per_s": samples * steps / seconds, "data_fraction": None}
 
 
@@ -499,7 +587,7 @@ def parse_eval_info(info: dict) -> dict:
         successes = [bool(s) for s in entry["metrics"]["successes"]]
         slot = tasks.setdefault(group, {"successes": []})
         slot["successes"] += successes
-    for group, slot in tasks.items():
+    for slot in tasks.values():
         slot["n_episodes"] = len(slot["successes"])
         slot["success"] = sum(slot["successes"]) / max(len(slot["successes"]), 1)
     if not tasks:  # fall back on the per-group aggregates
@@ -513,12 +601,20 @@ def load_benchmark(folder: Path) -> Benchmark:
     """A finished ``plato-benchmark`` folder as it was run (its world and preset), to add runs to it."""
     folder = Path(folder)
     if not (folder / "benchmark.json").exists() or not (folder / "data" / "play_segmented.done.json").exists():
-        raise SystemExit(f"{folder} is not a finished plato-benchmark folder (no benchmark.json or recorded play); "
-                         "run plato-benchmark --output it first.")
+        raise SystemExit(
+            f"{folder} is not a finished plato-benchmark folder (no benchmark.json or recorded play); "
+            "run plato-benchmark --output it first."
+        )
     saved = json.loads((folder / "benchmark.json").read_text())
     fields = saved["preset"]
-    preset = Preset(**{**fields, "seeds": tuple(fields["seeds"]), "methods": tuple(fields["methods"]),
-                       "method_steps": tuple(fields.get("method_steps", {}).items())})
+    preset = Preset(
+        **{
+            **fields,
+            "seeds": tuple(fields["seeds"]),
+            "methods": tuple(fields["methods"]),
+            "method_steps": tuple(fields.get("method_steps", {}).items()),
+        }
+    )
     return Benchmark(folder, saved["world"], preset)
 
 

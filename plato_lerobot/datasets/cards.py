@@ -13,9 +13,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from plato_lerobot import features as F
-from plato_lerobot.envs.registry import WORLDS
+from plato_lerobot.worlds.registry import WORLDS
 
-CARD_TEMPLATES = Path(__file__).resolve().parents[1] / "dataset_cards"  # shipped inside the package
 PAPER = "https://arxiv.org/abs/2203.05630"  # also used by the policies' model card
 HOMEPAGE = "https://sites.google.com/view/plato-corl22/home"  # the paper's project website
 CITATION = """@inproceedings{belkhale2022plato,
@@ -77,10 +76,9 @@ def features_table(features: dict[str, dict]) -> str:
 def card_description(world: str, body: str, features: dict[str, dict]) -> str:
     """The world's template with ``body`` (what this dataset holds) and its Features table filled in."""
     table = features_table(features)
-    spec = WORLDS.get(world)  # the world's registry entry names its template
-    template = spec.dataset_card_path if spec else CARD_TEMPLATES / f"{world}.md"
-    if not template.exists():
+    if world not in WORLDS or not WORLDS[world].dataset_card.is_file():
         return f"{body}\n\n## Features\n{table}"
+    template = WORLDS[world].dataset_card
     return template.read_text().format(body=body, features=table)
 
 

@@ -27,8 +27,10 @@ from pathlib import Path
 from plato_lerobot.features import EPISODE_ID_COLUMN, RECORDING_SEED_COLUMN
 
 IDS_FILE = Path("meta") / "plato_episode_ids.json"
-FIX = ("Record the missing episodes into a new --root (same --seed) and merge the two with "
-       "`lerobot-edit-dataset --operation.type merge`.")
+FIX = (
+    "Record the missing episodes into a new --root (same --seed) and merge the two with "
+    "`lerobot-edit-dataset --operation.type merge`."
+)
 
 
 class EpisodeIdsError(ValueError):
@@ -77,7 +79,9 @@ def read_id_columns(root: Path) -> tuple[list[int | None], list[int | None]] | N
         names = pq.read_schema(path).names
         has = EPISODE_ID_COLUMN in names and RECORDING_SEED_COLUMN in names
         found |= has
-        table = pq.read_table(path, columns=["episode_index", *([EPISODE_ID_COLUMN, RECORDING_SEED_COLUMN] if has else [])])
+        table = pq.read_table(
+            path, columns=["episode_index", *([EPISODE_ID_COLUMN, RECORDING_SEED_COLUMN] if has else [])]
+        )
         for row in table.to_pylist():
             rows.append((row["episode_index"], row.get(EPISODE_ID_COLUMN), row.get(RECORDING_SEED_COLUMN)))
     if not found:

@@ -49,7 +49,10 @@ class TorchcodecLoadWarningInOneLine(TorchcodecLoadWarning):
         record.torchcodec_missing = True
         record.msg, record.args, record.exc_info = (
             f"torchcodec cannot load its FFmpeg libraries; LeRobot decodes video with PyAV instead. "
-            f"To use torchcodec, {INSTALL_HINT}.", (), None)
+            f"To use torchcodec, {INSTALL_HINT}.",
+            (),
+            None,
+        )
         return True
 
 
@@ -85,5 +88,8 @@ def torchcodec_loads() -> bool:
 def note_missing_ffmpeg(command: str) -> None:
     """Print one line (once per command) when video is involved and torchcodec cannot load."""
     if not torchcodec_loads():
-        print(f"{command}: FFmpeg libraries not found, so torchcodec cannot load; video is decoded with PyAV "
-              f"instead. To use torchcodec, {INSTALL_HINT}.", file=sys.stderr)
+        print(
+            f"{command}: FFmpeg libraries not found, so torchcodec cannot load; video is decoded with PyAV "
+            f"instead. To use torchcodec, {INSTALL_HINT}.",
+            file=sys.stderr,
+        )

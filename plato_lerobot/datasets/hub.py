@@ -11,16 +11,18 @@ from huggingface_hub.utils import HFValidationError, validate_repo_id
 from plato_lerobot.datasets.cards import card_kwargs, write_card
 
 
-class HubUnreachable(RuntimeError):
+class HubUnreachableError(RuntimeError):
     """``--push-to-hub`` was asked for, but the push could not authenticate or reach the Hub."""
 
 
 def require_hub_token() -> None:
     """Fail before any work is done if a push could not authenticate or reach the Hub."""
     if os.environ.get("HF_HUB_OFFLINE", "0").lower() in ("1", "true", "yes"):
-        raise HubUnreachable("--push-to-hub needs the Hub, but HF_HUB_OFFLINE is set. Unset it (export HF_HUB_OFFLINE=0).")
+        raise HubUnreachableError(
+            "--push-to-hub needs the Hub, but HF_HUB_OFFLINE is set. Unset it (export HF_HUB_OFFLINE=0)."
+        )
     if get_token() is None:
-        raise HubUnreachable(
+        raise HubUnreachableError(
             "--push-to-hub needs a Hugging Face token with write access: run `hf auth login` "
             "(or set HF_TOKEN), then rerun. Nothing was pushed."
         )
@@ -34,9 +36,11 @@ def repo_id(text: str) -> str:
     """
     try:
         validate_repo_id(text)
-    except HFValidationError as error:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a Hub repo id: use namespace/name of letters, digits, "
-                                         "'-', '_' and '.', e.g. local/block2d_play or user/block2d_play") from None
+    except HFValidationError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a Hub repo id: use namespace/name of letters, digits, "
+            "'-', '_' and '.', e.g. local/block2d_play or user/block2d_play"
+        ) from None
     return text
 
 

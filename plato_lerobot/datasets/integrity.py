@@ -54,10 +54,12 @@ def non_finite_message(root: Path | str, columns: dict[str, np.ndarray], episode
             first = int(bad[0])
             episode = int(episode_index[first])
             frame = first - int(np.flatnonzero(episode_index == episode_index[first])[0])
-            return (f"dataset {root}: column {key!r} holds NaN or inf in {len(bad)} frame(s), the first in episode "
-                    f"{episode} at frame {frame}; training on it would give a NaN model. Re-record "
-                    f"that play, or drop the episodes with lerobot-edit-dataset --repo_id <id> --root {root} "
-                    f'--operation.type delete_episodes --operation.episode_indices "[{episode}]" (then plato-segment again).')
+            return (
+                f"dataset {root}: column {key!r} holds NaN or inf in {len(bad)} frame(s), the first in episode "
+                f"{episode} at frame {frame}; training on it would give a NaN model. Re-record "
+                f"that play, or drop the episodes with lerobot-edit-dataset --repo_id <id> --root {root} "
+                f'--operation.type delete_episodes --operation.episode_indices "[{episode}]" (then plato-segment again).'
+            )
     return None
 
 
@@ -85,12 +87,16 @@ def _is_segmented(root: Path) -> bool:
 def fix_advice(root: Path) -> str:
     """How to get a readable dataset back: a raw recording is repaired by ``plato-record --resume``."""
     if _is_segmented(root):
-        return ("this is a plato-segment output: rerun plato-segment --overwrite on its input (if that input is a "
-                "recording a killed plato-record left unreadable, its plato-record command with --resume repairs it "
-                "first), or restore the file from a copy or the Hub")
-    return (f"if it is a recording that a killed or full-disk plato-record left, rerun that plato-record command with "
-            f"--resume (`plato-record --resume --root {root} ...`): it cuts the unreadable tail and says what it "
-            "dropped; otherwise re-record the dataset or restore the file from a copy or the Hub")
+        return (
+            "this is a plato-segment output: rerun plato-segment --overwrite on its input (if that input is a "
+            "recording a killed plato-record left unreadable, its plato-record command with --resume repairs it "
+            "first), or restore the file from a copy or the Hub"
+        )
+    return (
+        f"if it is a recording that a killed or full-disk plato-record left, rerun that plato-record command with "
+        f"--resume (`plato-record --resume --root {root} ...`): it cuts the unreadable tail and says what it "
+        "dropped; otherwise re-record the dataset or restore the file from a copy or the Hub"
+    )
 
 
 def unreadable_message(root: Path | str, bad: list[tuple[Path, str]]) -> str:
@@ -102,8 +108,10 @@ def unreadable_message(root: Path | str, bad: list[tuple[Path, str]]) -> str:
     if len(bad) > 1:
         others = ", ".join(str(other.relative_to(root).as_posix()) for other, _ in bad[1:4])
         more = f" (and {len(bad) - 1} more: {others}{', ...' if len(bad) > 4 else ''})"
-    return (f"dataset {root}: {name} cannot be read ({reason}){more}; the file is cut short or damaged. "
-            f"To fix it: {fix_advice(root)}.")
+    return (
+        f"dataset {root}: {name} cannot be read ({reason}){more}; the file is cut short or damaged. "
+        f"To fix it: {fix_advice(root)}."
+    )
 
 
 def readable_problem(root: Path | str) -> str | None:

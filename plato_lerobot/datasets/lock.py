@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 
-class DatasetLocked(RuntimeError):
+class DatasetLockedError(RuntimeError):
     """Another live process writes this dataset root."""
 
 
@@ -42,7 +42,7 @@ def _open_locked(path: Path, what: str) -> int:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
-            raise DatasetLocked(
+            raise DatasetLockedError(
                 f"{path.with_suffix('')} is being written by another process (PID {holder_pid(path)}, lock {path}); "
                 f"wait for it to finish or stop it (Ctrl-C keeps its finished episodes), then {what}."
             ) from None

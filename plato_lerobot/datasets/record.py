@@ -29,7 +29,6 @@ import os
 import queue as queue_lib
 import shutil
 import signal
-import sys
 import threading
 import time
 from collections import Counter
@@ -38,7 +37,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
-from gymnasium.envs.registration import load_env_creator
 import numpy as np
 from tqdm import tqdm
 
@@ -46,15 +44,18 @@ from plato_lerobot import features as F
 from plato_lerobot.datasets import episode_ids
 from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
-from plato_lerobot.datasets.hub import HubUnreachable, require_hub_token
-from plato_lerobot.datasets.hub import repo_id as hub_repo_id
-from plato_lerobot.datasets.lock import DatasetLocked, writer_lock
+from plato_lerobot.datasets.hub import HubUnreachableError, repo_id as hub_repo_id, require_hub_token
+from plato_lerobot.datasets.lock import DatasetLockedError, writer_lock
 from plato_lerobot.datasets.recording_settings import (
-    RecordingSettingsError, check_resume, read_settings, recording_settings, write_settings,
+    RecordingSettingsError,
+    check_resume,
+    read_settings,
+    recording_settings,
+    write_settings,
 )
-from plato_lerobot.envs import WORLDS
 from plato_lerobot.lifetime import follow_parent_from_env, stop_with_parent
 from plato_lerobot.play.keyboard_player import NoDisplayError, require_display
+from plato_lerobot.worlds import WORLDS  # importing the package registers the gym ids
 
 VIDEO_KEY = "observation.image"
 VIDEO_SIZE = 96  # px of --video frames
@@ -107,8 +108,9 @@ def episodes_to_record(root: Path, resume: bool, episodes: int | None) -> Sequen
     return [i for i in range(episodes) if i not in done]
 
 
-def make_world(world: str, video: bool = False, keyboard: bool = False, task: str | None = None,
-               world_kwargs: dict | None = None) -> gym.Env:
+def make_world(
+    world: str, video: bool = False, keyboard: bool = False, task: str | None = None, world_kwargs: dict | None = None
+) -> gym.Env:
     """The world to record in, rendering only when something looks at the frames.
 
     Keyboard play shows them in a 400 px window (as ``plato-teleop``; with ``--video`` that is also the
@@ -124,7 +126,7 @@ def make_world(world: str, video: bool = False, keyboard: bool = False, task: st
         kwargs = {"render_mode": None}
     if task is not None:
         kwargs["task"] = task
-    return gym.make(WORLDS[world], disable_env_checker=True, **kwargs, **(world_kwargs or {})).unwrapped
+    return gym.make(WORLDS[world].gym_id, disable_env_checker=True, **kwargs, **(world_kwargs or {})).unwrapped
 
 
 def dataset_features(env: gym.Env, video: bool) -> dict:
@@ -168,7 +170,7 @@ class GoalDemoWorlds:
 
     def __init__(self, world: str, video: bool, world_kwargs: dict | None = None):
         self.world, self.video, self.world_kwargs = world, video, world_kwargs
-        self.tasks = sorted(load_env_creator(gym.spec(WORLDS[world]).entry_point).TASKS)
+        self.tasks = sorted(WORLDS[world].tasks())
         self.envs: dict[str, gym.Env] = {}
 
     def for_episode(self, episode: int) -> gym.Env:
@@ -200,13 +202,17 @@ def open_dataset(repo_id: str, root: Path, world: str, env: gym.Env, video: bool
 
     if (root / "meta" / "info.json").exists():
         if not resume:
-            raise FileExistsError(f"{root} already holds a dataset. Pass --resume to append to it, or choose another --root.")
+            raise FileExistsError(
+                f"{root} already holds a dataset. Pass --resume to append to it, or choose another --root."
+            )
         dataset = LeRobotDataset.resume(repo_id, root=root)
         expected = dataset_features(env, video)
         for key, feature in expected.items():
             if key not in dataset.features or tuple(dataset.features[key]["shape"]) != tuple(feature["shape"]):
-                raise RecordingSettingsError(f"Cannot resume {root}: its feature {key!r} does not match this world's "
-                                             f"{feature}. Record into a new --root.")
+                raise RecordingSettingsError(
+                    f"Cannot resume {root}: its feature {key!r} does not match this world's "
+                    f"{feature}. Record into a new --root."
+                )
         return dataset
     if root.exists() and any(root.iterdir()):
         raise FileExistsError(f"{root} exists and is not a LeRobotDataset; choose an empty or new --root.")
@@ -221,8 +227,9 @@ def never() -> bool:
     return False
 
 
-def record_episode(env, player, dataset, seed: int, video: bool, max_steps: int,
-                   stop_requested=never) -> tuple[int, int, Counter]:
+def record_episode(
+    env, player, dataset, seed: int, video: bool, max_steps: int, stop_requested=never
+) -> tuple[int, int, Counter]:
     """Play one episode into the dataset's buffer (until done or ``stop_requested()``); returns
     (frames, contact runs, primitives).
 
@@ -303,8 +310,18 @@ class EpisodeSink:
     kill it lists at least the closed episodes, in order, and the repair cuts it to them.
     """
 
-    def __init__(self, repo_id: str, root: Path, world: str, env, video: bool, resume: bool, close_every: float,
-                 seed: int, settings: dict | None = None):
+    def __init__(
+        self,
+        repo_id: str,
+        root: Path,
+        world: str,
+        env,
+        video: bool,
+        resume: bool,
+        close_every: float,
+        seed: int,
+        settings: dict | None = None,
+    ):
         from plato_lerobot.datasets.writer import episode_writer
 
         self.repo_id, self.root, self.close_every, self.seed = repo_id, root, close_every, seed
@@ -373,8 +390,12 @@ def record_shard(
     goal_worlds = GoalDemoWorlds(world, video, world_kwargs) if source == "goal-demos" else None
     sink = EpisodeSink(repo_id, root, world, env, video, resume, close_every, seed, settings)
     stats, start = RecordingStats(), time.perf_counter()
-    bar = tqdm(total=frame_budget or len(episode_ids), unit="frame" if frame_budget else "episode",
-               disable=not progress, desc=f"recording {world} ({source})")
+    bar = tqdm(
+        total=frame_budget or len(episode_ids),
+        unit="frame" if frame_budget else "episode",
+        disable=not progress,
+        desc=f"recording {world} ({source})",
+    )
     with stop_signals_as_flag() as stop_requested:
         try:
             for episode in episode_ids:
@@ -382,8 +403,9 @@ def record_shard(
                     break
                 episode_env = goal_worlds.for_episode(episode) if goal_worlds else env
                 player = make_player(source, world, episode_env, np.random.default_rng([seed, episode]), action_labels)
-                frames, runs, primitives = record_episode(episode_env, player, sink.dataset, seed + episode, video,
-                                                          max_episode_steps, stop_requested)
+                frames, runs, primitives = record_episode(
+                    episode_env, player, sink.dataset, seed + episode, video, max_episode_steps, stop_requested
+                )
                 if stop_requested():
                     break  # the episode in progress is dropped when the sink closes
                 if frames == 0:
@@ -421,7 +443,9 @@ def _record_worker(kwargs: dict, queue, parent_pid: int) -> None:
         queue.put(("error", kwargs["root"], repr(error)))
 
 
-def record_parallel(workers: int, root: Path, repo_id: str, episode_ids: Sequence[int], frame_budget, **kwargs) -> RecordingStats:
+def record_parallel(
+    workers: int, root: Path, repo_id: str, episode_ids: Sequence[int], frame_budget, **kwargs
+) -> RecordingStats:
     """Record shards in ``workers`` processes, then merge them (and any existing data) with LeRobot.
 
     Ctrl-C reaches the workers (the terminal signals the whole process group; a signal to this
@@ -438,8 +462,12 @@ def record_parallel(workers: int, root: Path, repo_id: str, episode_ids: Sequenc
     queue, processes, stats = context.Queue(), [], RecordingStats()
     for w in range(workers):
         shard_kwargs = dict(
-            kwargs, repo_id=f"{repo_id}_shard{w}", root=shard_root / f"shard-{w}", episode_ids=episode_ids[w::workers],
-            frame_budget=None if frame_budget is None else -(-frame_budget // workers), resume=False,
+            kwargs,
+            repo_id=f"{repo_id}_shard{w}",
+            root=shard_root / f"shard-{w}",
+            episode_ids=episode_ids[w::workers],
+            frame_budget=None if frame_budget is None else -(-frame_budget // workers),
+            resume=False,
         )
         process = context.Process(target=_record_worker, args=(shard_kwargs, queue, os.getpid()))
         process.start()
@@ -464,8 +492,10 @@ def forward_stop(processes, signum: int) -> None:
 def collect_shard_results(processes, queue, stats: RecordingStats) -> list[str]:
     """Wait for every worker (forwarding Ctrl-C / SIGTERM to them); add up their stats, return their errors."""
     errors, pending = [], len(processes)
-    with tqdm(total=pending, desc=f"recording in {pending} processes", unit="shard") as bar, \
-            stop_signals_as_flag() as stop_requested:
+    with (
+        tqdm(total=pending, desc=f"recording in {pending} processes", unit="shard") as bar,
+        stop_signals_as_flag() as stop_requested,
+    ):
         while pending:
             if stop_requested() and stats.stop_signal is None:
                 stats.stop_signal = stop_requested.signal
@@ -509,8 +539,11 @@ def merge_shards(root: Path, repo_id: str, shards: list[Path], errors: list[str]
 
     recorded = [shard for shard in shards if recorded_episode_ids(shard)]
     readable = [shard for shard in recorded if parquet_files_readable(shard)]
-    errors += [f"{shard} has no finalised data files (its process was killed); left on disk"
-               for shard in recorded if shard not in readable]
+    errors += [
+        f"{shard} has no finalised data files (its process was killed); left on disk"
+        for shard in recorded
+        if shard not in readable
+    ]
     if readable:
         sources = ([root] if (root / "meta" / "info.json").exists() else []) + readable
         merged = shards[0].parent / "merged"
@@ -534,12 +567,19 @@ def primitive_counts(dataset) -> Counter:
     columns = dataset.hf_dataset.with_format("numpy")
     tasks, episodes = columns["task_index"], columns["episode_index"]
     starts = np.flatnonzero(np.r_[True, (tasks[1:] != tasks[:-1]) | (episodes[1:] != episodes[:-1])])
-    names = {int(i): name for name, i in zip(dataset.meta.tasks.index, dataset.meta.tasks["task_index"])}
+    names = {int(i): name for name, i in zip(dataset.meta.tasks.index, dataset.meta.tasks["task_index"], strict=True)}
     return Counter(names[int(t)] for t in tasks[starts])
 
 
-def card_body(world: str, source: str, seed: int, dataset, action_labels: str | None = None, hub: bool = False,
-              world_kwargs: dict | None = None) -> str:
+def card_body(
+    world: str,
+    source: str,
+    seed: int,
+    dataset,
+    action_labels: str | None = None,
+    hub: bool = False,
+    world_kwargs: dict | None = None,
+) -> str:
     """What was recorded and how to train on it; ``hub`` names repo ids only (no local folder)."""
     counts = primitive_counts(dataset)
     hours = dataset.meta.total_frames / F.FPS / 3600
@@ -561,7 +601,6 @@ def card_body(world: str, source: str, seed: int, dataset, action_labels: str | 
     return "\n".join(lines)
 
 
-
 def train_commands(dataset, hub: bool) -> list[str]:
     """Segment, then train: on local folders for the local card, on Hub repo ids for the pushed one."""
     segmented = f"{dataset.repo_id}_segmented"
@@ -575,40 +614,65 @@ def train_commands(dataset, hub: bool) -> list[str]:
         f"lerobot-train --policy.type=plato --dataset.repo_id={segmented} --dataset.root={dataset.root}_segmented",
     ]
 
+
 def print_summary(stats: RecordingStats, dataset, seconds: float) -> None:
     hours = stats.frames / F.FPS / 3600
-    print(f"\nRecorded {stats.episodes} episodes, {stats.frames} frames ({hours:.2f} h of play), "
-          f"{stats.interactions} contact runs, in {seconds:.1f} s ({stats.frames / max(seconds, 1e-9):,.0f} frames/s).")
+    print(
+        f"\nRecorded {stats.episodes} episodes, {stats.frames} frames ({hours:.2f} h of play), "
+        f"{stats.interactions} contact runs, in {seconds:.1f} s ({stats.frames / max(seconds, 1e-9):,.0f} frames/s)."
+    )
     for name, count in stats.primitives.most_common():
         print(f"  {name:<20} {count:>5}")
-    print(f"Dataset: {dataset.root} ({dataset.meta.total_episodes} episodes, {dataset.meta.total_frames} frames in total)")
+    print(
+        f"Dataset: {dataset.root} ({dataset.meta.total_episodes} episodes, {dataset.meta.total_frames} frames in total)"
+    )
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="plato-record", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="plato-record", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--world", required=True, choices=sorted(WORLDS))
-    parser.add_argument("--source", choices=["scripted", "keyboard", "goal-demos"], default="scripted",
-                        help="scripted play, keyboard play, or 'goal-demos': every task's evaluation goal demos in "
-                             "turn (oracle data, one primitive per episode, to tell a data problem from a model one)")
+    parser.add_argument(
+        "--source",
+        choices=["scripted", "keyboard", "goal-demos"],
+        default="scripted",
+        help="scripted play, keyboard play, or 'goal-demos': every task's evaluation goal demos in "
+        "turn (oracle data, one primitive per episode, to tell a data problem from a model one)",
+    )
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--episodes", type=int, help="number of episodes (in total, when resuming)")
     budget.add_argument("--hours", type=float, help="hours of play at 10 Hz instead of a number of episodes")
     parser.add_argument("--root", type=Path, required=True, help="dataset folder")
-    parser.add_argument("--repo-id", required=True, type=hub_repo_id, help="e.g. local/block2d_play or user/block2d_play")
+    parser.add_argument(
+        "--repo-id", required=True, type=hub_repo_id, help="e.g. local/block2d_play or user/block2d_play"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=1, help="parallel recording processes (scripted play)")
     parser.add_argument("--resume", action="store_true", help="append to the dataset at --root")
     parser.add_argument("--video", action="store_true", help="also store rendered RGB frames as video")
     parser.add_argument("--max-episode-steps", type=int, default=2000, help="safety cap on one episode's length")
-    parser.add_argument("--close-every", type=float, default=60.0, metavar="SECONDS",
-                        help="close the data files this often (after the episode that crosses it): a SIGKILL or a "
-                             "full disk loses at most the episodes since the last close; --resume repairs the rest")
-    parser.add_argument("--action-labels", choices=["phase", "carrot"],
-                        help="Block2D scripted play: 'phase' (default) records each stage's held target, 'carrot' the "
-                             "one-step waypoints of the released velocity profiles (an ablation; see docs/notes.md)")
-    parser.add_argument("--yaw-range", choices=["full", "subset"], default=None,
-                        help="mug3d_platforms: initial mug yaw in [-pi, pi) (full, default) or [-pi/4, pi/4] "
-                             "(subset: the paper's (S) training cut)")
+    parser.add_argument(
+        "--close-every",
+        type=float,
+        default=60.0,
+        metavar="SECONDS",
+        help="close the data files this often (after the episode that crosses it): a SIGKILL or a "
+        "full disk loses at most the episodes since the last close; --resume repairs the rest",
+    )
+    parser.add_argument(
+        "--action-labels",
+        choices=["phase", "carrot"],
+        help="Block2D scripted play: 'phase' (default) records each stage's held target, 'carrot' the "
+        "one-step waypoints of the released velocity profiles (an ablation; see docs/notes.md)",
+    )
+    parser.add_argument(
+        "--yaw-range",
+        choices=["full", "subset"],
+        default=None,
+        help="mug3d_platforms: initial mug yaw in [-pi, pi) (full, default) or [-pi/4, pi/4] "
+        "(subset: the paper's (S) training cut)",
+    )
     parser.add_argument("--push-to-hub", action="store_true", help="upload with LeRobot's push_to_hub when done")
     parser.add_argument("--private", action="store_true", help="create the Hub repo as private")
     args = parser.parse_args(argv)
@@ -619,13 +683,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if args.yaw_range and args.world != "mug3d_platforms":
         parser.error(f"--yaw-range is a Mug3D-Platforms option; {args.world!r} has no mug")
     if args.action_labels and (args.world != "block2d" or args.source != "scripted"):
-        parser.error("--action-labels applies to scripted Block2D play only (the 3D primitives always record phase targets)")
+        parser.error(
+            "--action-labels applies to scripted Block2D play only (the 3D primitives always record phase targets)"
+        )
     if args.world == "block2d" and args.source == "scripted" and args.action_labels is None:
         args.action_labels = "phase"
     if args.workers < 1 or (args.episodes is not None and args.episodes < 1):
         parser.error("--workers and --episodes must be positive")
     if args.hours is not None and not args.hours * 3600 * F.FPS >= 1:  # `not >=` also catches nan
-        parser.error(f"--hours must cover at least one frame at {F.FPS} Hz (>= {1 / (3600 * F.FPS):.1e}), got {args.hours}")
+        parser.error(
+            f"--hours must cover at least one frame at {F.FPS} Hz (>= {1 / (3600 * F.FPS):.1e}), got {args.hours}"
+        )
     if args.hours is not None and not math.isfinite(args.hours):
         parser.error(f"--hours must be a finite number of hours, got {args.hours}")
     if args.workers > 1:
@@ -657,13 +725,16 @@ def clamp_workers(workers: int, episodes: int | None) -> int:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     clamped = max(1, min(workers, cores, episodes or workers))
     if clamped < workers:
-        print(f"note: --workers {workers} clamped to {clamped} ({cores} cores"
-              + (f", {episodes} episodes" if episodes else "") + ")")
+        print(
+            f"note: --workers {workers} clamped to {clamped} ({cores} cores"
+            + (f", {episodes} episodes" if episodes else "")
+            + ")"
+        )
     return clamped
 
 
 def root_before(root: Path) -> str | None:
-    """"absent" or "empty" when everything at ``root`` after this run will be this run's; else None."""
+    """ "absent" or "empty" when everything at ``root`` after this run will be this run's; else None."""
     if not root.exists():
         return "absent"
     return "empty" if root.is_dir() and not any(root.iterdir()) else None
@@ -679,8 +750,11 @@ def nothing_recorded(root: Path, stats: RecordingStats, before: str | None) -> S
         shutil.rmtree(root)  # only what this run created
         if before == "empty":
             root.mkdir()
-    why = ("interrupted before the first episode finished" if stats.interrupted
-           else "no episode produced a frame (keyboard play quit at once, or every episode ended at its first step)")
+    why = (
+        "interrupted before the first episode finished"
+        if stats.interrupted
+        else "no episode produced a frame (keyboard play quit at once, or every episode ended at its first step)"
+    )
     print(f"Nothing was recorded: {why}; {root} is left as it was.")
     return SystemExit(exit_code(stats) if stats.interrupted else 1)
 
@@ -727,8 +801,11 @@ def check_resumable(root: Path, seed: int) -> None:
         raise episode_ids.EpisodeIdsError(
             f"{root} was recorded with --seed {recorded_with}; resuming with --seed {seed} would record other play "
             f"(episode i plays seed + i). Rerun with --seed {recorded_with}"
-            + (", or record into a new --root." if len(known.seeds) == 1 else
-               " is a merge of several recordings: record into a new --root instead.")
+            + (
+                ", or record into a new --root."
+                if len(known.seeds) == 1
+                else " is a merge of several recordings: record into a new --root instead."
+            )
         )
 
 
@@ -766,8 +843,14 @@ def main(argv: list[str] | None = None) -> None:
 
 
 # What a user can cause and fix (their messages name the fix); anything else is a bug and keeps its traceback.
-USER_ERRORS = (FileExistsError, episode_ids.EpisodeIdsError, RecordingSettingsError, DatasetLocked, HubUnreachable,
-               NoDisplayError)
+USER_ERRORS = (
+    FileExistsError,
+    episode_ids.EpisodeIdsError,
+    RecordingSettingsError,
+    DatasetLockedError,
+    HubUnreachableError,
+    NoDisplayError,
+)
 
 
 def record_checked(args: argparse.Namespace) -> None:
@@ -796,7 +879,9 @@ def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:
     before = root_before(args.root)
     settings = recording_settings(args.world, args.source, args.action_labels, args.yaw_range, args.video, F.FPS)
     if (args.root / "meta" / "info.json").exists() and not args.resume:
-        raise FileExistsError(f"{args.root} already holds a dataset. Pass --resume to append to it, or choose another --root.")
+        raise FileExistsError(
+            f"{args.root} already holds a dataset. Pass --resume to append to it, or choose another --root."
+        )
     if args.resume:
         repair_for_resume(args.root, args.repo_id)
         check_resumable(args.root, args.seed)
@@ -804,13 +889,27 @@ def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:
             print(f"note: {note}")
     episode_ids = episodes_to_record(args.root, args.resume, args.episodes if frame_budget is None else None)
     world_kwargs = {"yaw_range": args.yaw_range} if args.yaw_range else None
-    common = dict(world=args.world, source=args.source, seed=args.seed, video=args.video,
-                  max_episode_steps=args.max_episode_steps, action_labels=args.action_labels,
-                  close_every=args.close_every, world_kwargs=world_kwargs, settings=settings)
+    common = {
+        "world": args.world,
+        "source": args.source,
+        "seed": args.seed,
+        "video": args.video,
+        "max_episode_steps": args.max_episode_steps,
+        "action_labels": args.action_labels,
+        "close_every": args.close_every,
+        "world_kwargs": world_kwargs,
+        "settings": settings,
+    }
     start = time.perf_counter()
     if args.workers == 1:
-        stats = record_shard(repo_id=args.repo_id, root=args.root, episode_ids=episode_ids,
-                             frame_budget=frame_budget, resume=args.resume, **common)
+        stats = record_shard(
+            repo_id=args.repo_id,
+            root=args.root,
+            episode_ids=episode_ids,
+            frame_budget=frame_budget,
+            resume=args.resume,
+            **common,
+        )
     else:
         stats = record_parallel(args.workers, args.root, args.repo_id, episode_ids, frame_budget, **common)
     if not recorded_episode_ids(args.root):
@@ -819,19 +918,29 @@ def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     dataset = LeRobotDataset(args.repo_id, root=args.root)
-    write_card(dataset, args.world, card_body(args.world, args.source, args.seed, dataset, args.action_labels,
-                                              world_kwargs=world_kwargs))
+    write_card(
+        dataset,
+        args.world,
+        card_body(args.world, args.source, args.seed, dataset, args.action_labels, world_kwargs=world_kwargs),
+    )
     print_summary(stats, dataset, time.perf_counter() - start)
     if stats.interrupted:
-        print(f"Interrupted by {signal.Signals(stats.stop_signal).name}: every finished episode is saved; "
-              "rerun the same command with --resume to record the rest.")
+        print(
+            f"Interrupted by {signal.Signals(stats.stop_signal).name}: every finished episode is saved; "
+            "rerun the same command with --resume to record the rest."
+        )
         raise SystemExit(exit_code(stats))
     if args.push_to_hub:
         from plato_lerobot.datasets.hub import push_dataset
 
         card = (args.world, args.source, args.seed, dataset, args.action_labels)
-        push_dataset(dataset, args.world, card_body(*card, hub=True, world_kwargs=world_kwargs),
-                     card_body(*card, world_kwargs=world_kwargs), private=args.private)
+        push_dataset(
+            dataset,
+            args.world,
+            card_body(*card, hub=True, world_kwargs=world_kwargs),
+            card_body(*card, world_kwargs=world_kwargs),
+            private=args.private,
+        )
 
 
 if __name__ == "__main__":

@@ -15,18 +15,31 @@ from pathlib import Path
 
 SETTINGS_FILE = Path("meta") / "plato_recording.json"
 # setting -> the plato-record flag that sets it (for the refusal)
-FLAGS = {"world": "--world", "source": "--source", "action_labels": "--action-labels", "yaw_range": "--yaw-range",
-         "video": "--video", "fps": "the world's rate (fps)"}
+FLAGS = {
+    "world": "--world",
+    "source": "--source",
+    "action_labels": "--action-labels",
+    "yaw_range": "--yaw-range",
+    "video": "--video",
+    "fps": "the world's rate (fps)",
+}
 
 
 class RecordingSettingsError(ValueError):
     """A resume with settings other than the recording's."""
 
 
-def recording_settings(world: str, source: str, action_labels: str | None, yaw_range: str | None, video: bool,
-                       fps: int) -> dict:
-    return {"world": world, "source": source, "action_labels": action_labels, "yaw_range": yaw_range,
-            "video": bool(video), "fps": int(fps)}
+def recording_settings(
+    world: str, source: str, action_labels: str | None, yaw_range: str | None, video: bool, fps: int
+) -> dict:
+    return {
+        "world": world,
+        "source": source,
+        "action_labels": action_labels,
+        "yaw_range": yaw_range,
+        "video": bool(video),
+        "fps": int(fps),
+    }
 
 
 def write_settings(root: Path, settings: dict) -> None:
@@ -43,8 +56,11 @@ def read_settings(root: Path) -> dict | None:
 
 def differences(recorded: dict, now: dict) -> list[str]:
     """One line per setting that differs, naming its flag and both values."""
-    return [f"{FLAGS.get(key, key)}: recorded {recorded.get(key)!r}, now {now.get(key)!r}"
-            for key in now if key in recorded and recorded[key] != now[key]]
+    return [
+        f"{FLAGS.get(key, key)}: recorded {recorded.get(key)!r}, now {now.get(key)!r}"
+        for key in now
+        if key in recorded and recorded[key] != now[key]
+    ]
 
 
 def check_resume(root: Path, now: dict) -> str | None:
@@ -58,11 +74,14 @@ def check_resume(root: Path, now: dict) -> str | None:
     if recorded is None:
         info = json.loads((Path(root) / "meta" / "info.json").read_text())
         recorded = {"world": info.get("robot_type"), "fps": info.get("fps")}
-        note = (f"{root} has no {SETTINGS_FILE} (recorded before it existed): only its world and fps are checked; "
-                f"make sure --source / --action-labels / --yaw-range are the ones it was recorded with.")
+        note = (
+            f"{root} has no {SETTINGS_FILE} (recorded before it existed): only its world and fps are checked; "
+            f"make sure --source / --action-labels / --yaw-range are the ones it was recorded with."
+        )
     if lines := differences(recorded, now):
         raise RecordingSettingsError(
-            f"Cannot resume {root} with other settings than it was recorded with:\n  " + "\n  ".join(lines)
+            f"Cannot resume {root} with other settings than it was recorded with:\n  "
+            + "\n  ".join(lines)
             + "\nRerun with the recorded settings, or record into a new --root (merge datasets afterwards with "
             "`lerobot-edit-dataset --operation.type merge` if you want them together)."
         )

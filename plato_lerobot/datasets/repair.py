@@ -47,11 +47,18 @@ class Repair:
 
     def describe(self, root: Path) -> str:
         first = self.kept_episodes
-        episodes = (f"episodes {first}..{first + self.dropped_episodes - 1}" if self.dropped_episodes > 1
-                    else f"episode {first}" if self.dropped_episodes else "no episode")
+        episodes = (
+            f"episodes {first}..{first + self.dropped_episodes - 1}"
+            if self.dropped_episodes > 1
+            else f"episode {first}"
+            if self.dropped_episodes
+            else "no episode"
+        )
         files = [f"removed {name}" for name in self.removed_files] + [f"trimmed {name}" for name in self.trimmed_files]
-        return (f"Repaired {root}: dropped {episodes} ({self.dropped_frames} frames) that a killed recording "
-                f"left in unclosed files; kept {self.kept_episodes} episodes.\n  " + "\n  ".join(files))
+        return (
+            f"Repaired {root}: dropped {episodes} ({self.dropped_frames} frames) that a killed recording "
+            f"left in unclosed files; kept {self.kept_episodes} episodes.\n  " + "\n  ".join(files)
+        )
 
 
 def read_table(path: Path) -> pa.Table | None:
@@ -187,8 +194,11 @@ def repair_tail(root: Path) -> Repair:
     counted = info["total_episodes"]
     repair = Repair(kept_episodes=kept, dropped_episodes=max(counted - kept, 0))
     data_files = sorted((root / DATA_DIR).glob("*/*.parquet"))
-    intact = (kept == counted == len(rows) and all(t is not None for t in tables.values())
-              and all(readable_rows(p) is not None for p in data_files))
+    intact = (
+        kept == counted == len(rows)
+        and all(t is not None for t in tables.values())
+        and all(readable_rows(p) is not None for p in data_files)
+    )
     if intact:
         return repair
     repair.dropped_frames = int(info["total_frames"] - sum(rows[e]["length"] for e in range(kept)))

@@ -15,7 +15,7 @@ goals. This module finds them exactly as the released code does (docs/reference.
 
 Without a ``contact`` column (play recorded by a robot with no contact sensor), ``--from-motion``
 takes the raw bit from the robot's own state and the tracked object state instead: each world's
-``tracked_contact`` (``envs/tracking.py``, docs/segmentation.md). ``--object-noise-std`` first adds a
+``tracked_contact`` (``worlds/tracking.py``, docs/segmentation.md). ``--object-noise-std`` first adds a
 tracker's position noise to the recorded object state, to measure how either segmentation holds up.
 
 The result is written as per-frame columns of a new LeRobotDataset (``features.py`` names
@@ -58,17 +58,14 @@ from tqdm import tqdm
 
 from plato_lerobot.datasets.cards import write_card
 from plato_lerobot.datasets.ffmpeg import note_missing_ffmpeg, quiet_missing_ffmpeg
-from plato_lerobot.datasets.hub import HubUnreachable, push_dataset, require_hub_token
-from plato_lerobot.datasets.hub import repo_id as hub_repo_id
+from plato_lerobot.datasets.hub import HubUnreachableError, push_dataset, repo_id as hub_repo_id, require_hub_token
 from plato_lerobot.datasets.integrity import non_finite_message, readable_problem
-from plato_lerobot.datasets.lock import DatasetLocked, ensure_not_being_written, writer_lock
-from plato_lerobot.envs.lerobot_envs import object_noise_scale
-from plato_lerobot.envs.registry import DEFAULT_MAX_INTERACTION_LENGTH, WORLDS, load, max_interaction_length
+from plato_lerobot.datasets.lock import DatasetLockedError, ensure_not_being_written, writer_lock
 from plato_lerobot.features import (
     ACTION,
     CONTACT,
-    FPS,
     CONTACT_SMOOTHED,
+    FPS,
     GOAL_END,
     INTERACTION_END,
     INTERACTION_INDEX,
@@ -86,6 +83,8 @@ from plato_lerobot.features import (
     segmentation_features,
 )
 from plato_lerobot.lifetime import follow_parent_from_env
+from plato_lerobot.worlds.lerobot_envs import object_noise_scale
+from plato_lerobot.worlds.registry import DEFAULT_MAX_INTERACTION_LENGTH, WORLDS, load, max_interaction_length
 
 logger = logging.getLogger(__name__)
 
@@ -342,8 +341,9 @@ def inject_false_contacts(
     return contact | (np.cumsum(delta[:-1]) > 0), n_injected
 
 
-def add_tracker_noise(env_state: np.ndarray, world: str, position_std: float, angle_std: float,
-                      rng: np.random.Generator) -> np.ndarray:
+def add_tracker_noise(
+    env_state: np.ndarray, world: str, position_std: float, angle_std: float, rng: np.random.Generator
+) -> np.ndarray:
     """The object state as a noisy tracker would have recorded it: Gaussian noise on its position (and
     orientation) entries, the same per-entry stds as ``--env.object_noise_std`` in evaluation."""
     scale = object_noise_scale(world, position_std, angle_std)
@@ -475,8 +475,11 @@ def tracked_contact(raw: RawPlay, world: str) -> np.ndarray:
 def require_finite(dataset: LeRobotDataset, raw: RawPlay) -> None:
     """Refuse NaN or inf in any numeric column, naming the first frame: the output would copy it, and
     its statistics, into every policy's normalisation and loss."""
-    numeric = [key for key, feature in dataset.meta.features.items()
-               if feature["dtype"].startswith(("float", "int", "uint")) and key != "index"]
+    numeric = [
+        key
+        for key, feature in dataset.meta.features.items()
+        if feature["dtype"].startswith(("float", "int", "uint")) and key != "index"
+    ]
     columns = {key: arrow_column(dataset, key) for key in numeric}
     episode = np.repeat(raw.episode_index, np.diff(raw.offsets))
     if problem := non_finite_message(dataset.root, columns, episode):
@@ -490,11 +493,13 @@ def require_world_rate(dataset: LeRobotDataset) -> None:
     if world in WORLDS and int(round(dataset.meta.fps)) != FPS:
         raise SegmentationError(
             f"{dataset.root}/meta/info.json says fps {dataset.meta.fps}, but {world} play is recorded at {FPS} Hz "
-            f"(every world steps at {FPS} Hz): set \"fps\": {FPS} there if the file was edited, or re-record it."
+            f'(every world steps at {FPS} Hz): set "fps": {FPS} there if the file was edited, or re-record it.'
         )
 
 
-def output_features(result: Segmentation, raw: RawPlay, noisy_state: bool = False) -> dict[str, tuple[np.ndarray, dict]]:
+def output_features(
+    result: Segmentation, raw: RawPlay, noisy_state: bool = False
+) -> dict[str, tuple[np.ndarray, dict]]:
     """The new columns in ``dataset_tools.modify_features``'s ``{key: (values, info)}`` form."""
     info = segmentation_features()
     goal_info = {"dtype": "float32", "shape": (raw.env_state.shape[1],), "names": raw.env_state_names}
@@ -544,8 +549,11 @@ def write_episode_stats(root: Path, per_episode: list[dict], episode_index: np.n
 
 def numeric_columns(dataset: LeRobotDataset) -> dict[str, tuple[np.ndarray, dict]]:
     """Every numeric column of ``dataset`` (images and videos excepted), in ``output_features``' form."""
-    return {key: (arrow_column(dataset, key), info) for key, info in dataset.meta.features.items()
-            if info["dtype"] not in ("image", "video", "string", "language")}
+    return {
+        key: (arrow_column(dataset, key), info)
+        for key, info in dataset.meta.features.items()
+        if info["dtype"] not in ("image", "video", "string", "language")
+    }
 
 
 def write_segmented(
@@ -577,8 +585,9 @@ def write_segmented(
         if replaced:
             shutil.rmtree(stripped, ignore_errors=True)
     per_episode = episode_stats(every_column, raw.offsets)
-    stats, rewritten = fresh_stats({**dict(new.meta.stats or {}), **input_stats}, aggregate_stats(per_episode),
-                                   set(columns))
+    stats, rewritten = fresh_stats(
+        {**dict(new.meta.stats or {}), **input_stats}, aggregate_stats(per_episode), set(columns)
+    )
     write_stats(stats, new.root)
     new.meta.stats = stats
     write_episode_stats(new.root, [{key: row[key] for key in rewritten} for row in per_episode], raw.episode_index)
@@ -594,18 +603,25 @@ def fresh_stats(copied: dict, computed: dict, new_columns: set[str]) -> tuple[di
     stale stats, which every policy would normalise with: those columns are replaced and named.
     Returns the stats and the columns whose stats were (re)written.
     """
-    stale = [key for key in computed
-             if key not in new_columns and key in copied and not stats_match(copied[key], computed[key])]
+    stale = [
+        key
+        for key in computed
+        if key not in new_columns and key in copied and not stats_match(copied[key], computed[key])
+    ]
     if stale:
-        logger.warning("the input's statistics of %s do not match its data (edited after recording?): recomputed",
-                       ", ".join(stale))
+        logger.warning(
+            "the input's statistics of %s do not match its data (edited after recording?): recomputed", ", ".join(stale)
+        )
     rewritten = sorted(new_columns | set(stale) | (set(computed) - set(copied)))
     return {**copied, **{key: computed[key] for key in rewritten}}, rewritten
 
 
 def stats_match(copied: dict, computed: dict) -> bool:
-    return all(stat in copied and np.allclose(np.asarray(copied[stat], np.float64), np.asarray(value, np.float64),
-                                              rtol=1e-5, atol=1e-6) for stat, value in computed.items())
+    return all(
+        stat in copied
+        and np.allclose(np.asarray(copied[stat], np.float64), np.asarray(value, np.float64), rtol=1e-5, atol=1e-6)
+        for stat, value in computed.items()
+    )
 
 
 # ======================================================================================
@@ -709,10 +725,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--input", type=Path, help="root folder of the raw play dataset")
     parser.add_argument(
-        "--input-repo-id", type=hub_repo_id, help="repo id of the input: a Hub id without --input, else a label (default local/<folder>)"
+        "--input-repo-id",
+        type=hub_repo_id,
+        help="repo id of the input: a Hub id without --input, else a label (default local/<folder>)",
     )
     parser.add_argument("--output", type=Path, help="root of the new dataset (default $HF_LEROBOT_HOME/<repo id>)")
-    parser.add_argument("--output-repo-id", type=hub_repo_id, help="repo id of the new dataset (default <input repo id>_segmented)")
+    parser.add_argument(
+        "--output-repo-id", type=hub_repo_id, help="repo id of the new dataset (default <input repo id>_segmented)"
+    )
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --output folder")
     parser.add_argument(
         "--max-interaction-length",
@@ -748,7 +768,11 @@ def build_parser() -> argparse.ArgumentParser:
         "position before segmenting; the output holds the noisy state (and goals)",
     )
     parser.add_argument(
-        "--object-angle-noise-std", type=float, default=0.0, metavar="A", help="... and of std A (rad) to its orientation"
+        "--object-angle-noise-std",
+        type=float,
+        default=0.0,
+        metavar="A",
+        help="... and of std A (rad) to its orientation",
     )
     parser.add_argument("--push-to-hub", action="store_true", help="upload the result with LeRobot's push_to_hub")
     parser.add_argument("--private", action="store_true", help="create the Hub repo as private")
@@ -768,8 +792,10 @@ def resolve_paths(args: argparse.Namespace, parser: argparse.ArgumentParser) -> 
     if args.input is None and args.input_repo_id is None:
         parser.error("give --input DIR (a local dataset) or --input-repo-id ID (a Hub dataset)")
     if args.object_noise_std < 0 or args.object_angle_noise_std < 0:
-        parser.error(f"--object-noise-std and --object-angle-noise-std are stds and must be >= 0, got "
-                     f"{args.object_noise_std} and {args.object_angle_noise_std}")
+        parser.error(
+            f"--object-noise-std and --object-angle-noise-std are stds and must be >= 0, got "
+            f"{args.object_noise_std} and {args.object_angle_noise_std}"
+        )
     if args.dilate_before < 0 or args.dilate_after < 0:
         parser.error(
             f"--dilate-before and --dilate-after count steps of the dilation window and must be >= 0, "
@@ -826,7 +852,11 @@ def dataset_problem(root: Path, repo_id: str, label: str) -> str | None:
     info = root / "meta" / "info.json"
     if not info.is_file():
         inner = sorted(str(path.parent.parent) for path in root.glob("*/meta/info.json"))
-        hint = f"; did you mean {inner[0]}?" if inner else "; record one with plato-record, or point at the folder holding meta/"
+        hint = (
+            f"; did you mean {inner[0]}?"
+            if inner
+            else "; record one with plato-record, or point at the folder holding meta/"
+        )
         return f"{label} {root} is not a LeRobotDataset: it has no meta/info.json{hint}"
     try:
         episodes = json.loads(info.read_text())["total_episodes"]
@@ -923,11 +953,18 @@ def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, outpu
     transform_started = time.perf_counter()
     noisy = args.object_noise_std > 0 or args.object_angle_noise_std > 0
     if noisy and dataset.meta.robot_type not in WORLDS:
-        raise SegmentationError(f"--object-noise-std needs the world's state layout, but this dataset's robot_type "
-                                f"{dataset.meta.robot_type!r} (meta/info.json) is none of {sorted(WORLDS)}")
+        raise SegmentationError(
+            f"--object-noise-std needs the world's state layout, but this dataset's robot_type "
+            f"{dataset.meta.robot_type!r} (meta/info.json) is none of {sorted(WORLDS)}"
+        )
     if noisy:
-        raw.env_state = add_tracker_noise(raw.env_state, dataset.meta.robot_type, args.object_noise_std,
-                                          args.object_angle_noise_std, np.random.default_rng([args.seed, 1]))
+        raw.env_state = add_tracker_noise(
+            raw.env_state,
+            dataset.meta.robot_type,
+            args.object_noise_std,
+            args.object_angle_noise_std,
+            np.random.default_rng([args.seed, 1]),
+        )
     contact = tracked_contact(raw, dataset.meta.robot_type) if args.from_motion else raw.contact
     contact, n_false = inject_false_contacts(contact, raw.offsets, args.false_contact, params, rng)
     result = segment(contact, raw.offsets, params, rng, args.goal_per_interaction)
@@ -959,31 +996,39 @@ def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, outpu
     return new
 
 
-def card_body(args: argparse.Namespace, input_repo_id: str, dataset: LeRobotDataset, stats_text: str,
-              hub: bool = False) -> str:
+def card_body(
+    args: argparse.Namespace, input_repo_id: str, dataset: LeRobotDataset, stats_text: str, hub: bool = False
+) -> str:
     """What the transform did, for the dataset card; ``hub`` trains from the repo id (no local folder)."""
     root = "" if hub else f" --dataset.root={dataset.root}"
-    source = "the robot's state and the tracked object state (`--from-motion`)" if args.from_motion \
+    source = (
+        "the robot's state and the tracked object state (`--from-motion`)"
+        if args.from_motion
         else "the recorded `contact` signal"
+    )
     if args.object_noise_std or args.object_angle_noise_std:
-        source += (f", after adding tracker noise to the object state (std {args.object_noise_std:g} in position, "
-                   f"{args.object_angle_noise_std:g} rad in orientation)")
-    return "\n".join([
-        "## This dataset",
-        f"Segmented play, made by `plato-segment` from `{input_repo_id}` using {source}: contact dilated over "
-        f"[t-{args.dilate_before}, t+{args.dilate_after}], runs longer than {args.max_interaction_length} steps dropped, "
-        f"goals sampled from each interaction's post-interaction (seed {args.seed}), "
-        f"{args.false_contact:g} % injected false contacts.",
-        "",
-        "```text",
-        stats_text,
-        "```",
-        "",
-        "## Train on it",
-        "```bash",
-        f"lerobot-train --policy.type=plato --dataset.repo_id={dataset.repo_id}{root} --policy.push_to_hub=false",
-        "```",
-    ])
+        source += (
+            f", after adding tracker noise to the object state (std {args.object_noise_std:g} in position, "
+            f"{args.object_angle_noise_std:g} rad in orientation)"
+        )
+    return "\n".join(
+        [
+            "## This dataset",
+            f"Segmented play, made by `plato-segment` from `{input_repo_id}` using {source}: contact dilated over "
+            f"[t-{args.dilate_before}, t+{args.dilate_after}], runs longer than {args.max_interaction_length} steps dropped, "
+            f"goals sampled from each interaction's post-interaction (seed {args.seed}), "
+            f"{args.false_contact:g} % injected false contacts.",
+            "",
+            "```text",
+            stats_text,
+            "```",
+            "",
+            "## Train on it",
+            "```bash",
+            f"lerobot-train --policy.type=plato --dataset.repo_id={dataset.repo_id}{root} --policy.push_to_hub=false",
+            "```",
+        ]
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -1000,7 +1045,7 @@ def main(argv: list[str] | None = None) -> None:
         ensure_not_being_written(input_root, "segment it")  # a recording in progress is not a dataset yet
         with writer_lock(output, "rerun plato-segment"):  # one writer per root, as plato-record
             run(args, input_repo_id, output_repo_id, output)
-    except (SegmentationError, DatasetLocked, HubUnreachable) as error:
+    except (SegmentationError, DatasetLockedError, HubUnreachableError) as error:
         parser.exit(2, f"plato-segment: error: {error}\n")
 
 

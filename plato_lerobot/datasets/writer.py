@@ -26,6 +26,7 @@ from lerobot.datasets.feature_utils import get_hf_features_from_features, valida
 from lerobot.datasets.io_utils import get_file_size_in_mb
 from lerobot.datasets.utils import update_chunk_file_indices
 
+
 def episode_writer(dataset):
     """What saves ``dataset``'s episodes: this fast writer, or LeRobot's own when there are cameras.
 

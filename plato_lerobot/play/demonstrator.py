@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from plato_lerobot.envs.registry import WORLDS, primitive_library  # noqa: F401  (primitive_library: importable from here)
+# Each world's primitive library (its folder's primitives.py: Scene, feasible_choices, make_primitive)
+# is imported on first use: the 3D libraries import pybullet, which Block2D play must not pay for
+# (nor print its build banner).
+from plato_lerobot.worlds.registry import WORLDS, primitive_library
 
-# Each world's primitive library (anything with Scene, feasible_choices and make_primitive) is
-# its registry entry's ``primitives``, imported on first use: the 3D libraries import pybullet,
-# which Block2D play must not pay for (nor print its build banner).
-PRIMITIVE_LIBRARIES: dict[str, str] = {name: spec.primitives for name, spec in WORLDS.items()}
 CHAIN_LENGTH = (3, 6)  # randint range: 3-5 primitives per episode
 
 
@@ -33,7 +32,7 @@ class ScriptedPlay:
         chain_length: tuple[int, int] | None = None,
         action_labels: str | None = None,
     ):
-        """``action_labels``: Block2D only, ``phase`` (default) or ``carrot`` (see block2d_primitives)."""
+        """``action_labels``: Block2D only, ``phase`` (default) or ``carrot`` (see worlds/block2d/primitives.py)."""
         if world not in WORLDS:
             raise ValueError(f"No scripted primitives for world {world!r}; known: {sorted(WORLDS)}.")
         if action_labels is not None and world != "block2d":
@@ -70,7 +69,9 @@ class ScriptedPlay:
         choices = self.library.feasible_choices(scene)
         if not choices:
             return False
-        draw = getattr(self.library, "draw_choice", None)  # a library with its own weights (Mug3D's, Playroom3D's released ones)
+        draw = getattr(
+            self.library, "draw_choice", None
+        )  # a library with its own weights (Mug3D's, Playroom3D's released ones)
         if draw is not None:
             choice = draw(scene, choices, self.rng, self.previous)
         else:

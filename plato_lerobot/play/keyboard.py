@@ -1,7 +1,7 @@
 """Keyboard play for people (the paper's human play), in every world.
 
 Block2D: arrow keys move, ``g`` holds the tether (as in the paper). The 3D worlds
-(:mod:`plato_lerobot.play.keyboard3d`): arrows move the gripper in x/y, ``w``/``s`` up/down,
+(:mod:`plato_lerobot.worlds.panda.keyboard`): arrows move the gripper in x/y, ``w``/``s`` up/down,
 ``q``/``e`` yaw, ``g`` closes. Everywhere ``r`` ends the episode and ``Esc`` (or closing the
 window) ends the session.
 
@@ -10,7 +10,7 @@ the recorder writes human play exactly like scripted play. Held keys give a velo
 filtered 50/50 with the previous command as in the released teleop, and it is emitted as the
 waypoint whose P-law velocity is that command, so datasets always hold waypoint actions.
 
-The players live in ``keyboard2d.py`` and ``keyboard3d.py`` on the shared base of
+The players live in ``worlds/block2d/keyboard.py`` and ``worlds/panda/keyboard.py`` on the shared base of
 ``keyboard_player.py``; each world's registry entry names its player.
 """
 
@@ -18,12 +18,17 @@ from __future__ import annotations
 
 import argparse
 
-from plato_lerobot.envs.registry import WORLDS, load, world
-from plato_lerobot.play.keyboard2d import TELEOP_SPEED, KeyboardPlay  # noqa: F401  (importable from here)
 from plato_lerobot.play.keyboard_player import (  # noqa: F401  (importable from here)
-    COMMAND_SMOOTHING, NO_DISPLAY_FIX, WINDOWLESS_DRIVERS, KeyboardPlayer, NoDisplayError, require_display,
+    COMMAND_SMOOTHING,
+    NO_DISPLAY_FIX,
+    WINDOWLESS_DRIVERS,
+    KeyboardPlayer,
+    NoDisplayError,
+    require_display,
     require_window_driver,
 )
+from plato_lerobot.worlds.block2d.keyboard import TELEOP_SPEED, KeyboardPlay  # noqa: F401  (importable from here)
+from plato_lerobot.worlds.registry import WORLDS, load, world
 
 
 def make_keyboard_player(world_name: str, env) -> KeyboardPlayer:

@@ -1,6 +1,6 @@
 """What every world's keyboard player shares: the pygame window, the held keys, the display checks.
 
-A world's player (``keyboard2d.py``, ``keyboard3d.py``) names its keys and turns them into a
+A world's player (``worlds/block2d/keyboard.py``, ``worlds/panda/keyboard.py``) names its keys and turns them into a
 waypoint action; ``keyboard.py`` (``plato-teleop``) picks the world's player from the registry.
 Key state comes from pygame *events* rather than ``pygame.key.get_pressed`` so that the same
 code runs headless under SDL's dummy video driver, where tests post the key events.
@@ -36,14 +36,18 @@ def require_display(environ=os.environ, platform: str = sys.platform) -> None:
     if environ.get("SDL_VIDEODRIVER") or not platform.startswith(("linux", "freebsd", "openbsd", "netbsd")):
         return
     if not (environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY")):
-        raise NoDisplayError(f"Keyboard play found no display (DISPLAY and WAYLAND_DISPLAY are unset): {NO_DISPLAY_FIX}")
+        raise NoDisplayError(
+            f"Keyboard play found no display (DISPLAY and WAYLAND_DISPLAY are unset): {NO_DISPLAY_FIX}"
+        )
 
 
 def require_window_driver(pygame, environ=os.environ) -> None:
     """After ``pygame.display.init()``: refuse a windowless driver that SDL fell back to unasked."""
     driver = pygame.display.get_driver()
     if driver in WINDOWLESS_DRIVERS and not environ.get("SDL_VIDEODRIVER"):
-        raise NoDisplayError(f"Keyboard play found no display (SDL fell back to its {driver!r} driver): {NO_DISPLAY_FIX}")
+        raise NoDisplayError(
+            f"Keyboard play found no display (SDL fell back to its {driver!r} driver): {NO_DISPLAY_FIX}"
+        )
 
 
 class KeyboardPlayer:

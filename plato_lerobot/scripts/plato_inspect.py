@@ -15,13 +15,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from plato_lerobot.envs.registry import WORLDS
 from plato_lerobot.policies.common.checkpoint_check import inspect_checkpoint
+from plato_lerobot.worlds.registry import WORLDS
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="plato-inspect", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="plato-inspect", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("checkpoint", help="a pretrained_model folder or a Hub id (user/name)")
     parser.add_argument("--world", choices=sorted(WORLDS), help="also check it was trained on this world's play")
     args = parser.parse_args(argv)

@@ -56,7 +56,9 @@ class NormalisedFrames:
         env_state = torch.from_numpy(frames.env_state)
         observation = {OBS_STATE: torch.from_numpy(frames.state), OBS_ENV_STATE: env_state, OBS_GOAL: env_state}
         out = step(create_transition(observation=observation, action=torch.from_numpy(frames.action)))
-        normalised = {key: clip_inputs(value, config.input_clip) for key, value in out[TransitionKey.OBSERVATION].items()}
+        normalised = {
+            key: clip_inputs(value, config.input_clip) for key, value in out[TransitionKey.OBSERVATION].items()
+        }
         self.tensors = {
             OBS_STATE: normalised[OBS_STATE],
             OBS_ENV_STATE: normalised[OBS_ENV_STATE],

@@ -30,8 +30,23 @@ from pathlib import Path
 from plato_lerobot.features import ACTION
 
 PROCESSOR_FILES = ("policy_preprocessor.json", "policy_postprocessor.json")
-SAFETENSORS_DTYPE_BYTES = {"F64": 8, "F32": 4, "F16": 2, "BF16": 2, "I64": 8, "I32": 4, "I16": 2, "I8": 1, "U8": 1,
-                           "BOOL": 1, "F8_E4M3": 1, "F8_E5M2": 1, "U16": 2, "U32": 4, "U64": 8}
+SAFETENSORS_DTYPE_BYTES = {
+    "F64": 8,
+    "F32": 4,
+    "F16": 2,
+    "BF16": 2,
+    "I64": 8,
+    "I32": 4,
+    "I16": 2,
+    "I8": 1,
+    "U8": 1,
+    "BOOL": 1,
+    "F8_E4M3": 1,
+    "F8_E5M2": 1,
+    "U16": 2,
+    "U32": 4,
+    "U64": 8,
+}
 
 
 class UnsafeCheckpointError(ValueError):
@@ -57,13 +72,22 @@ class CheckpointReport:
         return self.worlds[0] if self.worlds else None
 
     def describe(self) -> str:
-        lines = [f"checkpoint {self.root}", f"  policy type: {self.policy_type or '?'}",
-                 f"  trained on: {' / '.join(self.worlds) + ' play' if self.worlds else 'no known world layout'}"]
+        lines = [
+            f"checkpoint {self.root}",
+            f"  policy type: {self.policy_type or '?'}",
+            f"  trained on: {' / '.join(self.worlds) + ' play' if self.worlds else 'no known world layout'}",
+        ]
         lines += [f"  processor step: {step}" for step in self.steps]
         lines += [f"  {name}: {count} tensors, header and size consistent" for name, count in self.tensors.items()]
         lines += [f"  PROBLEM: {problem}" for problem in self.problems]
-        lines.append("  verdict: " + ("safe to load (no code named, files intact)" if self.ok else
-                                      f"do not load it: {len(self.problems)} problem(s)"))
+        lines.append(
+            "  verdict: "
+            + (
+                "safe to load (no code named, files intact)"
+                if self.ok
+                else f"do not load it: {len(self.problems)} problem(s)"
+            )
+        )
         return "\n".join(lines)
 
 
@@ -75,8 +99,11 @@ def registered_steps() -> dict[str, str]:
     import lerobot_policy_plato  # noqa: F401  (registers the policy types)
     import plato_lerobot.policies.common.goal_conditioning  # noqa: F401  (registers our goal step)
 
-    return {name: f"{cls.__module__}.{cls.__qualname__}"
-            for name in ProcessorStepRegistry.list() if (cls := ProcessorStepRegistry.get(name)) is not None}
+    return {
+        name: f"{cls.__module__}.{cls.__qualname__}"
+        for name in ProcessorStepRegistry.list()
+        if (cls := ProcessorStepRegistry.get(name)) is not None
+    }
 
 
 def check_processors(root: Path, report: CheckpointReport) -> None:
@@ -104,11 +131,14 @@ def check_processors(root: Path, report: CheckpointReport) -> None:
             elif named in (registry if by_name else classes):
                 report.steps.append(f"{name}: {named}")
             elif by_name:
-                report.problems.append(f"{where} names {named!r}, which no installed LeRobot or PLATO processor step "
-                                       "registers")
+                report.problems.append(
+                    f"{where} names {named!r}, which no installed LeRobot or PLATO processor step registers"
+                )
             else:
-                report.problems.append(f"{where} would import and run {named!r}, which is not a registered processor "
-                                       "step (LeRobot would instantiate it on load)")
+                report.problems.append(
+                    f"{where} would import and run {named!r}, which is not a registered processor "
+                    "step (LeRobot would instantiate it on load)"
+                )
             state = step.get("state_file")
             if state is not None and (Path(state).name != state or not (root / state).is_file()):
                 report.problems.append(f"{where}'s state_file {state!r} is not a file of the checkpoint folder")
@@ -143,8 +173,10 @@ def safetensors_problem(path: Path) -> tuple[int, str | None]:
             return len(tensors), f"{path.name}: tensor {name!r} spans {hi - lo} bytes for {count} x {width}"
         end = max(end, hi)
     if 8 + header_len + end != size:
-        return len(tensors), (f"{path.name} has {size} bytes but its tensors end at byte {8 + header_len + end} "
-                              "(a truncated download or copy: fetch it again)")
+        return len(tensors), (
+            f"{path.name} has {size} bytes but its tensors end at byte {8 + header_len + end} "
+            "(a truncated download or copy: fetch it again)"
+        )
     return len(tensors), None
 
 
@@ -164,20 +196,26 @@ def check_config(root: Path, report: CheckpointReport, world: str | None) -> Non
         return
     report.policy_type = config.get("type")
     if report.policy_type not in PreTrainedConfig.get_known_choices():
-        report.problems.append(f"config.json has policy type {report.policy_type!r}, which no installed LeRobot "
-                               "policy registers")
+        report.problems.append(
+            f"config.json has policy type {report.policy_type!r}, which no installed LeRobot policy registers"
+        )
     report.worlds = [layout.world for layout in known_layouts() if has_layout(config, layout)]
     if world is not None and world not in report.worlds:
         trained = f"{report.world} play" if report.world else "a layout no PLATO world has"
-        report.problems.append(f"trained on {trained}, not on {world} play"
-                               + (f": evaluate it with --env.type=plato_{report.world}" if report.world else ""))
+        report.problems.append(
+            f"trained on {trained}, not on {world} play"
+            + (f": evaluate it with --env.type=plato_{report.world}" if report.world else "")
+        )
 
 
 def has_layout(config: dict, layout) -> bool:
     """Whether a checkpoint's config was trained on ``layout``'s play: its feature names where training
     saved them (our play methods), else its feature widths (LeRobot's ACT and Diffusion Policy)."""
     if config.get("robot_names") and config.get("object_names"):
-        return (tuple(config["robot_names"]), tuple(config["object_names"])) == (layout.robot_names, layout.object_names)
+        return (tuple(config["robot_names"]), tuple(config["object_names"])) == (
+            layout.robot_names,
+            layout.object_names,
+        )
     features = {**config.get("input_features", {}), **config.get("output_features", {})}
     widths = {key: (features.get(key) or {}).get("shape", [None])[0] for key in (*layout.widths, ACTION)}
     return widths == {**layout.widths, ACTION: len(layout.action_names)}
@@ -218,7 +256,6 @@ def require_safe_checkpoint(checkpoint: str | Path, world: str | None = None) ->
     report = inspect_checkpoint(checkpoint, world)
     if not report.ok:
         raise UnsafeCheckpointError(
-            f"refusing to load {checkpoint}: " + "; ".join(report.problems)
-            + f". Details: plato-inspect {checkpoint}"
+            f"refusing to load {checkpoint}: " + "; ".join(report.problems) + f". Details: plato-inspect {checkpoint}"
         )
     return report.root

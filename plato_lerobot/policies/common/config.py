@@ -239,4 +239,3 @@ class LatentPlanConfig(PlayConfig):
     beta: float = 1e-3
     posterior_hidden_size: int = 128
     prior_width: int = 128
-

@@ -13,7 +13,7 @@ import importlib
 def lazy_exports(package: str, modules: dict[str, str]):
     """A module-level ``__getattr__`` for ``package``: each name in ``modules`` from its (relative) module."""
 
-    def __getattr__(name: str):
+    def __getattr__(name: str):  # noqa: N807  (the module-level hook Python looks up)
         if name in modules:
             return getattr(importlib.import_module(modules[name], package), name)
         raise AttributeError(f"module {package!r} has no attribute {name!r}")

@@ -20,8 +20,11 @@ def require_finite_loss(loss: Tensor, info: dict, policy: str, fix: str) -> None
     value = float(loss.detach().float().mean())
     if math.isfinite(value):
         return
-    terms = ", ".join(f"{k} {float(v):.4g}" for k, v in info.items() if isinstance(v, (int, float, Tensor))
-                      and getattr(v, "numel", lambda: 1)() == 1)
+    terms = ", ".join(
+        f"{k} {float(v):.4g}"
+        for k, v in info.items()
+        if isinstance(v, (int, float, Tensor)) and getattr(v, "numel", lambda: 1)() == 1
+    )
     raise NonFiniteLossError(
         f"{policy}: the training loss is {value} ({terms or 'no terms logged'}); training stops before the optimiser "
         f"applies it, so no NaN checkpoint is written (the checkpoints saved so far are intact). {fix}"

@@ -57,7 +57,9 @@ from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.noise import gaussian
 from plato_lerobot.policies.common.processing import normalising_stats
 
-GC_DIVERGED_FIX = "If the data are finite (the goal sampler checks them), the run diverged: lower --policy.optimizer_lr."
+GC_DIVERGED_FIX = (
+    "If the data are finite (the goal sampler checks them), the run diverged: lower --policy.optimizer_lr."
+)
 
 
 @ProcessorStepRegistry.register(name="plato_append_goal_to_environment_state")
@@ -117,8 +119,9 @@ class HindsightGoals:
         if problem := non_finite_message(root, columns, episode):
             raise NonFiniteDataError(problem)  # LeRobot's loader would hand these frames to the model as they are
         objects = columns[OBS_ENV_STATE].astype(np.float32)
-        step = NormalizerProcessorStep(features={OBS_GOAL: config.input_features[OBS_GOAL]},
-                                       norm_map=config.normalization_mapping, stats=stats)
+        step = NormalizerProcessorStep(
+            features={OBS_GOAL: config.input_features[OBS_GOAL]}, norm_map=config.normalization_mapping, stats=stats
+        )
         out = step(create_transition(observation={OBS_GOAL: torch.from_numpy(objects)}))
         self.goals = out[TransitionKey.OBSERVATION][OBS_GOAL]
         self.horizon = config.hindsight_horizon

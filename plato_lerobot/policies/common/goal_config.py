@@ -50,7 +50,9 @@ class GoalConditioning:
         if self.goal_statistics not in GOAL_STATISTICS:
             raise ValueError(f"goal_statistics must be one of {GOAL_STATISTICS}, got {self.goal_statistics!r}.")
         if self.hindsight_horizon < 2:
-            raise ValueError(f"hindsight_horizon must be >= 2 (a goal at least 1 step ahead), got {self.hindsight_horizon}.")
+            raise ValueError(
+                f"hindsight_horizon must be >= 2 (a goal at least 1 step ahead), got {self.hindsight_horizon}."
+            )
         check_noise_options(self.state_noise_std, self.state_noise_keys)
 
     @property

@@ -17,7 +17,7 @@ from pathlib import Path
 from huggingface_hub import ModelCard, ModelCardData
 
 from plato_lerobot.datasets.cards import CITATION, HOMEPAGE, PAPER
-from plato_lerobot.envs.registry import WORLDS as REGISTRY
+from plato_lerobot.worlds.registry import WORLDS
 
 TEMPLATE = Path(__file__).with_name("model_card_template.md")
 ARXIV_ID = PAPER.rsplit("/", 1)[-1]
@@ -28,7 +28,6 @@ METHOD_TITLES = {
     "play_lmp": "Play-LMP",
     "play_gcbc": "Play-GCBC",
 }
-WORLD_TITLES = {name: spec.title for name, spec in REGISTRY.items()}
 ENV_PREFIX = "plato_"
 SETTINGS = (  # (config field, what the card calls it); fields a method lacks are skipped
     ("horizon", "window length H (steps at 10 Hz)"),
@@ -51,11 +50,9 @@ def world_of(config, cfg=None, dataset_meta=None) -> str | None:
     dataset's ``robot_type`` (``plato-record`` writes the world there, ``plato-segment`` keeps it),
     and the world whose play has the feature names training copied into the config.
     """
-    from plato_lerobot.envs import WORLDS
-
     env_type = getattr(getattr(cfg, "env", None), "type", None) or ""
-    if env_type.startswith(ENV_PREFIX) and env_type[len(ENV_PREFIX):] in WORLDS:
-        return env_type[len(ENV_PREFIX):]
+    if env_type.startswith(ENV_PREFIX) and env_type[len(ENV_PREFIX) :] in WORLDS:
+        return env_type[len(ENV_PREFIX) :]
     robot_type = getattr(dataset_meta, "robot_type", None)
     if robot_type in WORLDS:
         return robot_type
@@ -76,8 +73,9 @@ def import_line(policy_class: type) -> str:
     return f"from {policy_class.__module__} import {policy_class.__name__}"
 
 
-def card_data(model_type: str, world: str | None, dataset_repo_id: str | None, license: str | None,
-              tags: list[str] | None) -> ModelCardData:
+def card_data(
+    model_type: str, world: str | None, dataset_repo_id: str | None, license: str | None, tags: list[str] | None
+) -> ModelCardData:
     """The YAML metadata: LeRobot's fields, the dataset, and tags that link the paper on the Hub."""
     extra = {"robotics", "lerobot", "plato", model_type, f"arxiv:{ARXIV_ID}"} | ({world} if world else set())
     return ModelCardData(
@@ -90,17 +88,25 @@ def card_data(model_type: str, world: str | None, dataset_repo_id: str | None, l
     )
 
 
-def build_model_card(policy, dataset_repo_id: str | None, model_type: str, license: str | None,
-                     tags: list[str] | None, cfg=None, dataset_meta=None) -> ModelCard:
+def build_model_card(
+    policy,
+    dataset_repo_id: str | None,
+    model_type: str,
+    license: str | None,
+    tags: list[str] | None,
+    cfg=None,
+    dataset_meta=None,
+) -> ModelCard:
     """The card of ``policy`` (arguments as LeRobot's ``generate_model_card``); no network."""
-    from plato_lerobot.envs import WORLDS
-
     config = policy.config
     world = world_of(config, cfg, dataset_meta)
     dataset = None
     if dataset_meta is not None:
-        dataset = {"episodes": dataset_meta.total_episodes, "frames": dataset_meta.total_frames,
-                   "fps": dataset_meta.fps}
+        dataset = {
+            "episodes": dataset_meta.total_episodes,
+            "frames": dataset_meta.total_frames,
+            "fps": dataset_meta.fps,
+        }
     training = []
     if cfg is not None:
         training = [("training steps", cfg.steps), ("batch size (frames)", cfg.batch_size), ("seed", cfg.seed)]
@@ -112,8 +118,8 @@ def build_model_card(policy, dataset_repo_id: str | None, model_type: str, licen
         template_str=TEMPLATE.read_text(encoding="utf-8"),
         method_title=METHOD_TITLES.get(model_type, model_type),
         world=world,
-        world_title=WORLD_TITLES.get(world, world),
-        gym_id=WORLDS.get(world),
+        world_title=WORLDS[world].title if world in WORLDS else world,
+        gym_id=WORLDS[world].gym_id if world in WORLDS else None,
         env_type=f"{ENV_PREFIX}{world}" if world else f"{ENV_PREFIX}<world>",
         dataset_repo_id=dataset_repo_id,
         dataset_on_hub=bool(dataset_repo_id) and not dataset_repo_id.startswith("local/"),

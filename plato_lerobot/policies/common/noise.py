@@ -8,7 +8,7 @@ entry's dataset standard deviation, with MIN_MAX (``gc_diffusion``) of its half 
 targets are never noised. 0 (the default) leaves training exactly as without the option.
 
 For world-side noise on what the policy observes at evaluation, see ``--env.object_noise_std``
-(``plato_lerobot/envs/lerobot_envs.py``).
+(``plato_lerobot/worlds/lerobot_envs.py``).
 """
 
 from __future__ import annotations

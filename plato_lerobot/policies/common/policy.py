@@ -33,8 +33,10 @@ from plato_lerobot.policies.common.processing import normalising_stats
 from plato_lerobot.policies.common.sampler import PlayFrames, require_segmented
 from plato_lerobot.policies.common.world_layout import check_training_env
 
-DIVERGED_FIX = ("If the data are finite (the sampler checks them), the run diverged: lower --policy.optimizer_lr, or "
-                "clamp outlier inputs with --policy.input_clip=10 (docs/training.md, 'KL spikes in 3D').")
+DIVERGED_FIX = (
+    "If the data are finite (the sampler checks them), the run diverged: lower --policy.optimizer_lr, or "
+    "clamp outlier inputs with --policy.input_clip=10 (docs/training.md, 'KL spikes in 3D')."
+)
 
 
 @dataclass
@@ -92,7 +94,9 @@ class PlayPolicy(PreTrainedPolicy):
         if dataset_meta is not None:
             self.frames, self.sampler = self.build_training_data(dataset_meta, dataset_stats)
         robot_mask, object_mask = config.policy_input_masks()
-        self.register_buffer("input_mask", 1.0 - torch.tensor(robot_mask + object_mask, dtype=torch.float32), persistent=False)
+        self.register_buffer(
+            "input_mask", 1.0 - torch.tensor(robot_mask + object_mask, dtype=torch.float32), persistent=False
+        )
         # set_seed(cfg.seed) runs before the policy is made, in fresh and resumed runs alike.
         self._seed = torch.initial_seed()
         self._fallback_rng = np.random.default_rng(self._seed)
@@ -114,8 +118,9 @@ class PlayPolicy(PreTrainedPolicy):
         """Read the segmented dataset on disk and make the sampler (never part of a checkpoint)."""
         flush_subnormals()
         frames = PlayFrames.from_root(dataset_meta.root, dataset_meta.features, dataset_meta.repo_id)
-        stats = normalising_stats(dataset_stats if dataset_stats is not None else dataset_meta.stats,
-                                       self.config.goal_statistics)
+        stats = normalising_stats(
+            dataset_stats if dataset_stats is not None else dataset_meta.stats, self.config.goal_statistics
+        )
         self.config.goal_names = dataset_meta.features.get(OBS_GOAL, {}).get("names")
         self.config.robot_names = dataset_meta.features[OBS_STATE].get("names")
         self.config.object_names = dataset_meta.features[OBS_ENV_STATE].get("names")
@@ -289,7 +294,9 @@ class PlayPolicy(PreTrainedPolicy):
         """Robot state, object state and the episode's goal, batched, with layout checks."""
         for key in (OBS_STATE, OBS_ENV_STATE, OBS_GOAL):
             if key not in batch:
-                raise KeyError(f"{self.name} needs '{key}' in the observation (the world's goal arrives as '{OBS_GOAL}').")
+                raise KeyError(
+                    f"{self.name} needs '{key}' in the observation (the world's goal arrives as '{OBS_GOAL}')."
+                )
         bound = self.config.input_clip
         robot, objects = clip_inputs(batch[OBS_STATE], bound), clip_inputs(batch[OBS_ENV_STATE], bound)
         if self._goal is None:
@@ -299,7 +306,11 @@ class PlayPolicy(PreTrainedPolicy):
         return robot, objects, self._goal
 
     def _check_widths(self, values: dict[str, Tensor]) -> None:
-        expected = {OBS_STATE: self.config.robot_dim, OBS_ENV_STATE: self.config.object_dim, OBS_GOAL: self.config.goal_dim}
+        expected = {
+            OBS_STATE: self.config.robot_dim,
+            OBS_ENV_STATE: self.config.object_dim,
+            OBS_GOAL: self.config.goal_dim,
+        }
         wrong = {key: value.shape[-1] for key, value in values.items() if value.shape[-1] != expected[key]}
         if wrong:
             names = self.config.goal_names

@@ -72,5 +72,6 @@ def make_play_pre_post_processors(
     PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
 ]:
-    return make_default_pre_post_processors(config, normalising_stats(dataset_stats, config.goal_statistics),
-                                            normalizer_device=config.device)
+    return make_default_pre_post_processors(
+        config, normalising_stats(dataset_stats, config.goal_statistics), normalizer_device=config.device
+    )

@@ -45,7 +45,6 @@ class NotSegmentedError(ValueError):
     """The dataset lacks the columns of the segmentation transform."""
 
 
-
 def read_frame_table(root: Path | str, columns: list[str], repo_id: str | None = None) -> pa.Table:
     """``columns`` of every frame of the dataset on disk, in ``index`` order (checked to be 0..N-1)."""
     files = sorted(Path(root).glob("data/*/*.parquet"))
@@ -57,6 +56,7 @@ def read_frame_table(root: Path | str, columns: list[str], repo_id: str | None =
     if not np.array_equal(index, np.arange(len(index))):
         raise ValueError(f"dataset {repo_id or root}: frame 'index' is not 0..N-1 in the parquet files.")
     return table
+
 
 @dataclass
 class PlayFrames:
@@ -176,8 +176,19 @@ def refuse_episode_selection(root: Path | str, repo_id: str = "") -> None:
     else:
         split, splits = "train", {"train": round(1.0 - float(value), 6), "val": float(value)}
     new_root = f"{root}_split"
-    edit = ["lerobot-edit-dataset", "--repo_id", repo_id, "--root", str(root), "--new_root", new_root,
-            "--operation.type", "split", "--operation.splits", json.dumps(splits)]
+    edit = [
+        "lerobot-edit-dataset",
+        "--repo_id",
+        repo_id,
+        "--root",
+        str(root),
+        "--new_root",
+        new_root,
+        "--operation.type",
+        "split",
+        "--operation.splits",
+        json.dumps(splits),
+    ]
     raise EpisodeSelectionError(
         f"lerobot-train {option}={value} cannot be honoured by the play policies: LeRobot applies it to the frames it "
         f"loads, but the policy draws its training windows itself from every episode of {repo_id} on disk (lerobot-train "

@@ -34,19 +34,27 @@ class WorldLayout:
 
     @property
     def widths(self) -> dict[str, int]:
-        return {OBS_STATE: len(self.robot_names), OBS_ENV_STATE: len(self.object_names), OBS_GOAL: len(self.object_names)}
+        return {
+            OBS_STATE: len(self.robot_names),
+            OBS_ENV_STATE: len(self.object_names),
+            OBS_GOAL: len(self.object_names),
+        }
 
     def describe(self) -> str:
-        return (f"{OBS_STATE} [{', '.join(self.robot_names)}], {OBS_ENV_STATE} and {OBS_GOAL} "
-                f"[{', '.join(self.object_names)}], {ACTION} [{', '.join(self.action_names)}]")
+        return (
+            f"{OBS_STATE} [{', '.join(self.robot_names)}], {OBS_ENV_STATE} and {OBS_GOAL} "
+            f"[{', '.join(self.object_names)}], {ACTION} [{', '.join(self.action_names)}]"
+        )
 
 
 def known_layouts() -> list[WorldLayout]:
     """Every world's layout, read from the world registry (no world is imported)."""
-    from plato_lerobot.envs.registry import WORLDS
+    from plato_lerobot.worlds.registry import WORLDS
 
-    return [WorldLayout(name, spec.agent_pos_names, spec.environment_state_names, spec.action_names)
-            for name, spec in WORLDS.items()]
+    return [
+        WorldLayout(name, spec.agent_pos_names, spec.environment_state_names, spec.action_names)
+        for name, spec in WORLDS.items()
+    ]
 
 
 def trained_layout(config) -> WorldLayout | None:
@@ -62,8 +70,10 @@ def describe_trained(config, action_dim: int | None) -> str:
         return f"{layout.world} play ({layout.describe()})"
     if config.robot_names and config.object_names:
         action = f", a {action_dim}-entry {ACTION}" if action_dim else ""
-        return (f"a dataset with {OBS_STATE} [{', '.join(config.robot_names)}], {OBS_ENV_STATE} "
-                f"[{', '.join(config.object_names)}]{action}")
+        return (
+            f"a dataset with {OBS_STATE} [{', '.join(config.robot_names)}], {OBS_ENV_STATE} "
+            f"[{', '.join(config.object_names)}]{action}"
+        )
     widths = {OBS_STATE: config.robot_dim, OBS_ENV_STATE: config.object_dim, OBS_GOAL: config.goal_dim}
     return f"a dataset with widths {widths}" + (f", a {action_dim}-entry {ACTION}" if action_dim else "")
 
@@ -85,9 +95,11 @@ def advice(config, env_layouts: list[WorldLayout]) -> str:
 
 
 def mismatch_message(config, env_layouts: list[WorldLayout], env_what: str, action_dim: int | None = None) -> str:
-    return (f"the world's layout differs from the dataset the policy was trained on: the checkpoint was trained on "
-            f"{describe_trained(config, action_dim)}, but the env has {describe_env(env_layouts, env_what)}. "
-            f"{advice(config, env_layouts)}")
+    return (
+        f"the world's layout differs from the dataset the policy was trained on: the checkpoint was trained on "
+        f"{describe_trained(config, action_dim)}, but the env has {describe_env(env_layouts, env_what)}. "
+        f"{advice(config, env_layouts)}"
+    )
 
 
 def widths_mismatch(config, widths: dict[str, int]) -> WorldLayoutError:
@@ -123,7 +135,11 @@ class WorldLayoutCheck:
 
     def _check_widths(self, values) -> None:
         widths = {key: int(value.shape[-1]) for key, value in values.items()}
-        trained = {OBS_STATE: self.config.robot_dim, OBS_ENV_STATE: self.config.object_dim, OBS_GOAL: self.config.goal_dim}
+        trained = {
+            OBS_STATE: self.config.robot_dim,
+            OBS_ENV_STATE: self.config.object_dim,
+            OBS_GOAL: self.config.goal_dim,
+        }
         if any(widths[key] != trained[key] for key in widths):
             raise widths_mismatch(self.config, widths)
         super()._check_widths(values)
@@ -145,7 +161,9 @@ def dataset_has_layout(features: dict, layout: WorldLayout) -> bool:
     if robot and objects:
         return (tuple(robot), tuple(objects)) == (layout.robot_names, layout.object_names)
     return (features[OBS_STATE]["shape"][0], features[OBS_ENV_STATE]["shape"][0]) == (
-        len(layout.robot_names), len(layout.object_names))
+        len(layout.robot_names),
+        len(layout.object_names),
+    )
 
 
 def check_training_env(dataset_meta, argv: Sequence[str] | None = None) -> None:
@@ -159,8 +177,11 @@ def check_training_env(dataset_meta, argv: Sequence[str] | None = None) -> None:
         return
     played = [layout for layout in known_layouts() if dataset_has_layout(dataset_meta.features, layout)]
     what = f"{played[0].world} play" if played else "play of no PLATO world"
-    fix = (f"train with --env.type=plato_{played[0].world} (configs/{played[0].world}/<method>.json)" if played
-           else "drop --env.type (no evaluation during training)")
+    fix = (
+        f"train with --env.type=plato_{played[0].world} (configs/{played[0].world}/<method>.json)"
+        if played
+        else "drop --env.type (no evaluation during training)"
+    )
     raise WorldLayoutError(
         f"lerobot-train would evaluate in {env_type} ({env_layout.describe()}), but the dataset "
         f"{dataset_meta.repo_id} is {what}: the first evaluation would fail on the observation widths. {fix}."

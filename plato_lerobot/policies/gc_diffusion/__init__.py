@@ -5,7 +5,10 @@ from plato_lerobot.policies.gc_diffusion.configuration_gc_diffusion import GCDif
 
 __all__ = ["GCDiffusionConfig", "GCDiffusionPolicy", "make_gc_diffusion_pre_post_processors"]
 
-__getattr__ = lazy_exports(__name__, {
-    "GCDiffusionPolicy": ".modeling_gc_diffusion",
-    "make_gc_diffusion_pre_post_processors": ".processor_gc_diffusion",
-})
+__getattr__ = lazy_exports(
+    __name__,
+    {
+        "GCDiffusionPolicy": ".modeling_gc_diffusion",
+        "make_gc_diffusion_pre_post_processors": ".processor_gc_diffusion",
+    },
+)

@@ -8,11 +8,14 @@ __all__ = [
     "make_plato_pre_post_processors", "make_plato_pre_pre_post_processors", "make_plato_r_pre_post_processors",
 ]  # fmt: skip
 
-__getattr__ = lazy_exports(__name__, {
-    "PlatoPolicy": ".modeling_plato",
-    "PlatoPrePolicy": ".modeling_plato",
-    "PlatoRPolicy": ".modeling_plato",
-    "make_plato_pre_post_processors": ".processor_plato",
-    "make_plato_pre_pre_post_processors": ".processor_plato",
-    "make_plato_r_pre_post_processors": ".processor_plato",
-})
+__getattr__ = lazy_exports(
+    __name__,
+    {
+        "PlatoPolicy": ".modeling_plato",
+        "PlatoPrePolicy": ".modeling_plato",
+        "PlatoRPolicy": ".modeling_plato",
+        "make_plato_pre_post_processors": ".processor_plato",
+        "make_plato_pre_pre_post_processors": ".processor_plato",
+        "make_plato_r_pre_post_processors": ".processor_plato",
+    },
+)

@@ -5,7 +5,10 @@ from plato_lerobot.policies.play_gcbc.configuration_play_gcbc import PlayGCBCCon
 
 __all__ = ["PlayGCBCConfig", "PlayGCBCPolicy", "make_play_gcbc_pre_post_processors"]
 
-__getattr__ = lazy_exports(__name__, {
-    "PlayGCBCPolicy": ".modeling_play_gcbc",
-    "make_play_gcbc_pre_post_processors": ".processor_play_gcbc",
-})
+__getattr__ = lazy_exports(
+    __name__,
+    {
+        "PlayGCBCPolicy": ".modeling_play_gcbc",
+        "make_play_gcbc_pre_post_processors": ".processor_play_gcbc",
+    },
+)

@@ -1,0 +1,1 @@
+"""Block2D: its env and tasks (``env.py``) and scripted primitives (``primitives.py``); its registry entry is in ``worlds/registry.py``."""

@@ -1,0 +1,1 @@
+"""Block3D-Platforms: its env and tasks (``env.py``) and scripted primitives (``primitives.py``); its registry entry is in ``worlds/registry.py``."""

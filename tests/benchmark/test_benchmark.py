@@ -1,0 +1,564 @@
+"""plato-benchmark: the smoke preset end to end through the real commands, the results
+files and plots, resuming, and the example script / notebook on the trained PLATO checkpoint."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+import pytest
+
+from plato_lerobot.benchmark.latents import tsne
+from plato_lerobot.benchmark.results import mean_se
+from plato_lerobot.benchmark.runner import parse_eval_info
+
+from helpers import BIN, REPO, run
+
+TASKS = ["push_left", "push_right", "pull_left", "pull_right", "lift", "tip", "side_rotate"]
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def benchmark_command() -> list[str]:
+    script = BIN / "plato-benchmark"
+    return [str(script)] if script.exists() else [sys.executable, "-m", "plato_lerobot.benchmark.cli"]
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench") / "smoke"
+    stdout = run([*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--jobs", "2"])
+    return out, stdout
+
+
+def test_smoke_preset_end_to_end(smoke):
+    out, stdout = smoke
+    assert "| PLATO (ours) |" in stdout and "| PLATO (paper) |" in stdout
+    results = json.loads((out / "results.json").read_text())
+    assert results["tasks"] == TASKS
+    assert [row["method"] for row in results["methods"]] == ["plato", "play_lmp", "play_gcbc"]
+    assert results["copy_baseline_l1"] > 0  # the copy-the-previous-action floor, from the play data
+    for row in results["methods"]:
+        assert row["samples_per_s_mean"] > 0 and row["train_s_mean"] > 0
+        assert row["final_l1_mean"] > 0 and 0.0 < row["data_fraction_mean"] < 1.0
+        diagnosed = row["diagnose"]  # plato-diagnose ran on every run: 1 episode per task in smoke
+        assert diagnosed["seeds"] == [0] and 0.0 <= diagnosed["prior_success"] <= 100.0
+        assert diagnosed["demo_speed"] > 10.0 and diagnosed["robot_speed"] >= 0.0 and diagnosed["unit"] == "px"
+        assert (diagnosed["posterior_success"] is None) == (row["method"] == "play_gcbc")  # GCBC has no latent
+        for task in TASKS:
+            cell = row["tasks"][task]
+            assert cell["n_episodes"] == 2 and 0.0 <= cell["mean"] <= 100.0
+            assert cell["paper_mean"] is not None
+    with open(out / "results.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 3 * len(TASKS)
+    assert {r["method"] for r in rows} == {"plato", "play_lmp", "play_gcbc"}
+    markdown = (out / "results.md").read_text()
+    assert "Push-L" in markdown and "Copy baseline" in markdown and "Settings beyond the defaults" in markdown
+    assert "segmented at contact" in markdown and results["preset"]["segmentation"] == "contact"
+    assert "success, posterior z (%)" in markdown and "LeRobot data share" in markdown
+    for name in ("success_bars.png", "latents_tsne.png"):
+        assert (out / name).read_bytes()[:8] == PNG, name
+    embedding = np.load(out / "latents_tsne.npz")
+    assert embedding["plato"].shape == (len(embedding["labels"]), 2)
+    info = json.loads((out / "runs" / "plato" / "seed0" / "eval" / "eval_info.json").read_text())
+    assert info["per_task"], "lerobot-eval wrote no episodes"
+    for method in ("plato", "play_lmp", "play_gcbc"):
+        assert (out / "runs" / method / "seed0" / "train.done.json").exists()
+        assert (out / "runs" / method / "seed0" / "eval.done.json").exists()
+        assert (out / "runs" / method / "seed0" / "diagnose.json").exists()
+
+
+def test_rerun_keeps_finished_runs(smoke):
+    out, _ = smoke
+    before = (out / "runs" / "plato" / "seed0" / "train.done.json").read_text()
+    stdout = run([*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--no-tsne"])
+    assert stdout.count("done before") == 9  # 3 trainings, 3 evaluations and 3 diagnoses kept
+    assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before
+
+
+@pytest.mark.slow  # ~35 s: a retraining and its evaluation (benchmarks/ablation.py)
+def test_ablation_retrains_with_the_flags_and_tables_both(smoke):
+    """benchmarks/ablation.py: the benchmark's PLATO run against PLATO retrained with input_clip, same seed."""
+    out, _ = smoke
+    script = str(REPO / "benchmarks" / "ablation.py")
+    stdout = run(
+        [
+            sys.executable,
+            script,
+            str(out),
+            "--method",
+            "plato",
+            "--name",
+            "clip3",
+            "--flags=--policy.input_clip=3",
+            "--flags=--policy.changepoint_weight=20",
+        ]
+    )
+    report = json.loads((out / "ablation_clip3.json").read_text())
+    assert [(r["variant"], r["seed"]) for r in report["rows"]] == [("benchmark", 0), ("clip3", 0)]
+    assert all(r["n_episodes"] == 2 * len(TASKS) and r["max_kl"] is not None for r in report["rows"])
+    config = json.loads(
+        (
+            out
+            / "runs"
+            / "plato+clip3"
+            / "seed0"
+            / "train"
+            / "checkpoints"
+            / "last"
+            / "pretrained_model"
+            / "config.json"
+        ).read_text()
+    )
+    assert config["input_clip"] == 3.0 and config["changepoint_weight"] == 20.0  # both flags, repeated --flags
+    assert "| clip3 | 0 |" in stdout and (out / "ablation_clip3.md").exists()
+    refused = subprocess.run(
+        [sys.executable, script, str(out), "--name", "x", "--flags=--steps=5"], capture_output=True, text=True, cwd=REPO
+    )
+    assert refused.returncode != 0 and "only --policy.* flags" in refused.stderr
+
+
+def test_the_example_loads_the_shipped_plato_with_no_arguments(tmp_path):
+    """A fresh clone's `python examples/pretrained_plato.py` rolls out the PLATO in pretrained/block2d/plato."""
+    env = {key: value for key, value in os.environ.items() if key != "PLATO_CHECKPOINT"}
+    done = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "pretrained_plato.py")],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        cwd=REPO,
+        env={
+            **env,
+            "OMP_NUM_THREADS": "1",
+            "HF_HUB_OFFLINE": "1",
+            "PLATO_TASKS": "push_left,lift",
+            "PLATO_EPISODES": "1",
+            "PLATO_EXAMPLE_OUT": str(tmp_path),
+        },
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "plato:" in done.stdout and "push_left    success" in done.stdout and "lift         success" in done.stdout
+    assert (tmp_path / "push_left.gif").read_bytes()[:4] == b"GIF8"
+    assert (tmp_path / "prior_latents.png").read_bytes()[:8] == PNG
+
+
+@pytest.mark.parametrize("world", ["block2d", "block3d_flat"])
+def test_shipped_checkpoints_are_small_and_say_how_they_score(world):
+    folder = REPO / "pretrained" / world / "plato"
+    names = {path.name for path in folder.iterdir()}
+    assert {"config.json", "model.safetensors", "README.md"} <= names and "train_config.json" not in names
+    assert sum(path.stat().st_size for path in folder.iterdir()) < 5e6  # weights and processors, no optimiser state
+    card = (folder / "README.md").read_text()
+    assert f"plato-benchmark --world {world} --preset cpu" in card and "| **all** |" in card
+
+
+def test_diagnose_reports_prior_and_posterior_rollouts(smoke, tmp_path):
+    """plato-diagnose on a real checkpoint: every number it reports, in range, for two tasks."""
+    out, _ = smoke
+    checkpoint = out / "runs" / "plato" / "seed0" / "train" / "checkpoints" / "last" / "pretrained_model"
+    report_path = tmp_path / "diagnose.json"
+    stdout = run(
+        [
+            sys.executable,
+            "-m",
+            "plato_lerobot.benchmark.diagnostics",
+            "--checkpoint",
+            str(checkpoint),
+            "--dataset",
+            str(out / "data" / "play_segmented"),
+            "--tasks",
+            "push_left,lift",
+            "--episodes",
+            "2",
+            "--output",
+            str(report_path),
+        ]
+    )
+    assert "success(posterior)" in stdout and "copy baseline" in stdout
+    report = json.loads(report_path.read_text())
+    assert list(report["tasks"]) == ["push_left", "lift"] and report["copy_baseline_l1"] > 0
+    fit = report["fit_by_frame_kind"]
+    assert {"start at rest", "in contact"} <= set(fit)
+    assert report["world"] == "block2d" and report["distance_unit"] == "px"
+    assert fit["start at rest"]["stay_error"] > 5.0  # a stage that starts at rest goes somewhere
+    assert all(row["frames"] > 0 and row["policy_error"] >= 0.0 for row in fit.values())
+    for row in report["tasks"].values():
+        assert row["demo_speed"] > 10.0  # goal demos move
+        for source in ("prior", "posterior"):
+            assert 0.0 <= row[source]["success"] <= 1.0 and row[source]["speed"] >= 0.0
+            assert row[source]["demo_first_waypoint_from_robot"] > 5.0  # a reach target, not the ego itself
+
+
+def test_diagnose_finds_the_robot_in_every_world():
+    """plato-diagnose reads where each world keeps the robot's position and speed from its registry names."""
+    from plato_lerobot.benchmark.diagnostics import RobotAxes, frame_kinds
+    from plato_lerobot.worlds.registry import WORLDS
+
+    ego = RobotAxes.of(WORLDS["block2d"])
+    assert (ego.position, ego.velocity, ego.target, ego.unit) == ([0, 1], [2, 3], [0, 1], "px")
+    for name in ("block3d_flat", "block3d_platforms", "mug3d_platforms", "playroom3d"):
+        hand = RobotAxes.of(WORLDS[name])
+        assert (hand.position, hand.velocity, hand.target, hand.unit) == ([0, 1, 2], [6, 7, 8], [0, 1, 2], "mm"), name
+    # An end-effector at 1 mm/s rests, at 50 mm/s it moves; the first frame starts a stage; contact wins.
+    state, action = np.zeros((4, 15), np.float32), np.zeros((4, 7), np.float32)
+    state[:, 6] = [0.0, 0.001, 0.05, 0.05]
+    kinds = frame_kinds(hand, state, action, np.array([False, False, False, True]), np.array([0, 4]))
+    assert kinds.tolist() == [0, 1, 3, 2]
+    assert hand.distance(np.array([0.0, 0.0, 0.0]), np.array([0.003, 0.004, 0.0])) == pytest.approx(5.0)  # mm
+
+
+def test_diagnose_refuses_bad_input_with_the_fix(smoke):
+    out, _ = smoke
+    checkpoint = out / "runs" / "plato" / "seed0" / "train" / "checkpoints" / "last" / "pretrained_model"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "plato_lerobot.benchmark.diagnostics",
+            "--checkpoint",
+            str(checkpoint),
+            "--tasks",
+            "push_up",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2 and "unknown Block2D tasks ['push_up']" in done.stderr, done.stderr
+    for args, message in (
+        ([str(out)], "no config.json"),
+        ([str(checkpoint), "--dataset", str(out / "data" / "play")], "not segmented"),
+    ):
+        done = subprocess.run(
+            [sys.executable, "-m", "plato_lerobot.benchmark.diagnostics", "--checkpoint", *args],
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 2 and message in done.stderr, done.stderr
+
+
+def test_notebook_matches_the_script():
+    sys.path.insert(0, str(REPO / "examples"))
+    try:
+        from make_notebook import notebook
+    finally:
+        sys.path.pop(0)
+    stored = json.loads((REPO / "examples" / "pretrained_plato.ipynb").read_text())
+    assert stored["cells"] == notebook(REPO / "examples" / "pretrained_plato.py")["cells"], (
+        "examples/pretrained_plato.ipynb is stale: run python examples/make_notebook.py"
+    )
+
+
+def test_tsne_separates_clusters():
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.normal(centre, 1.0, (40, 8)) for centre in (0.0, 6.0, 12.0)])
+    y = tsne(x, perplexity=15, iterations=400)
+    labels = np.repeat([0, 1, 2], 40)
+    centres = np.stack([y[labels == k].mean(0) for k in range(3)])
+    spread = max(np.linalg.norm(y[labels == k] - centres[k], axis=1).mean() for k in range(3))
+    gaps = [np.linalg.norm(centres[i] - centres[j]) for i in range(3) for j in range(i + 1, 3)]
+    # Separated clusters: a point's 5 nearest neighbours share its cluster (0.33 for a random embedding), and
+    # the centres lie apart by more than twice a cluster's mean radius. (3x held on one machine and failed on
+    # another, 81.4 vs 3 x 27.6: the embedding's last bits follow the BLAS kernels.)
+    distances = np.linalg.norm(y[:, None] - y[None], axis=2)
+    np.fill_diagonal(distances, np.inf)
+    purity = (labels[np.argsort(distances, axis=1)[:, :5]] == labels[:, None]).mean()
+    assert purity >= 0.95 and min(gaps) > 2 * spread
+
+
+def test_mean_se_and_eval_parsing():
+    assert mean_se([50.0]) == (50.0, None)
+    mean, se = mean_se([40.0, 60.0])
+    assert mean == 50.0 and abs(se - 10.0) < 1e-9
+    info = {
+        "per_task": [
+            {"task_group": "lift", "task_id": 0, "metrics": {"successes": [True, False, True]}},
+            {"task_group": "tip", "task_id": 0, "metrics": {"successes": [False]}},
+        ],
+        "per_group": {"lift": {"pc_success": 66.7, "n_episodes": 3, "video_paths": ["a.mp4"]}},
+        "overall": {"pc_success": 50.0},
+    }
+    parsed = parse_eval_info(info)
+    assert parsed["tasks"]["lift"]["n_episodes"] == 3 and abs(parsed["tasks"]["lift"]["success"] - 2 / 3) < 1e-9
+    assert parsed["tasks"]["tip"]["success"] == 0.0 and parsed["overall_success"] == 0.5
+
+
+def test_every_world_has_a_benchmark_in_the_papers_task_order():
+    """The benchmark runs every registered world, its tasks in the paper's column order."""
+    from plato_lerobot.benchmark.cli import build_parser, world_tasks
+    from plato_lerobot.worlds.registry import WORLDS
+
+    world_choices = next(action.choices for action in build_parser()._actions if action.dest == "world")
+    assert sorted(world_choices) == sorted(WORLDS)
+    for world, spec in WORLDS.items():
+        assert world_tasks(world) == list(spec.paper.tasks if spec.paper else spec.tasks()), world
+
+
+def test_3d_cpu_preset_evaluates_fewer_episodes_and_flags_override_it():
+    """A 3D episode is ~25x slower than a Block2D one: the cpu preset halves its evaluation there only."""
+    from plato_lerobot.benchmark.cli import build_parser, resolve_preset
+
+    parser = build_parser()
+    block2d = resolve_preset(parser.parse_args(["--preset", "cpu", "--output", "o"]))
+    flat = resolve_preset(parser.parse_args(["--world", "block3d_flat", "--preset", "cpu", "--output", "o"]))
+    flagged = resolve_preset(
+        parser.parse_args(["--world", "block3d_flat", "--preset", "cpu", "--output", "o", "--episodes-per-task", "20"])
+    )
+    assert (block2d.episodes_per_task, flat.episodes_per_task, flagged.episodes_per_task) == (20, 10, 20)
+    assert (block2d.diagnose_episodes, flat.diagnose_episodes) == (10, 3)
+    assert flat.steps == block2d.steps and flat.windows_per_frame == block2d.windows_per_frame
+
+
+def test_method_steps_override_one_method_and_bad_values_name_the_form(capsys):
+    """--method-steps: an equal wall-clock budget gives ACT / Diffusion their own step count."""
+    from plato_lerobot.benchmark.cli import build_parser, resolve_preset
+
+    parser = build_parser()
+    preset = resolve_preset(
+        parser.parse_args(["--preset", "cpu", "--output", "o", "--method-steps", "gc_act=3700", "gc_diffusion=2200"])
+    )
+    assert (preset.steps_for("plato"), preset.steps_for("gc_act"), preset.steps_for("gc_diffusion")) == (
+        3000,
+        3700,
+        2200,
+    )
+    for bad in ("act=100", "gc_act=", "gc_act=-5", "gc_act"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["--output", "o", "--method-steps", bad])
+        assert "METHOD=STEPS" in capsys.readouterr().err
+    from plato_lerobot.benchmark.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["--output", "o", "--methods", "plato", "--method-steps", "gc_act=5"])
+    assert "which this run does not train" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_block3d_flat_smoke_benchmark(tmp_path):
+    """The 3D worlds through the same stages (about 4 minutes on 2 cores)."""
+    out = tmp_path / "smoke3d"
+    stdout = run([*benchmark_command(), "--world", "block3d_flat", "--preset", "smoke", "--output", str(out)])
+    assert "| PLATO (paper) |" in stdout and "Push-F" in stdout
+    results = json.loads((out / "results.json").read_text())
+    assert results["tasks"] == ["push_forward", "push_left", "push_backward", "push_right", "rotate_pos", "rotate_neg"]
+    for row in results["methods"]:
+        diagnosed = row["diagnose"]  # plato-diagnose in 3D: 1 episode per task in smoke, distances in mm
+        assert diagnosed["unit"] == "mm" and diagnosed["demo_speed"] > 10.0 and diagnosed["robot_speed"] >= 0.0
+        assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(2500)  # over pytest's 900 s: a 3D evaluation episode costs seconds on a loaded core
+def test_mug3d_platforms_smoke_benchmark(tmp_path):
+    """Mug3D-Platforms through every stage, the paper's table beside ours."""
+    out = tmp_path / "smoke_mug"
+    stdout = run(
+        [*benchmark_command(), "--world", "mug3d_platforms", "--preset", "smoke", "--output", str(out)], timeout=2400
+    )
+    assert "| PLATO (paper) |" in stdout and "Rot(+)" in stdout and "Lift-B" in stdout
+    results = json.loads((out / "results.json").read_text())
+    assert results["tasks"] == [
+        "push_forward",
+        "push_left",
+        "push_backward",
+        "push_right",
+        "rotate_pos",
+        "rotate_neg",
+        "lift_forward",
+        "lift_left",
+        "lift_backward",
+        "lift_right",
+    ]
+    for row in results["methods"]:
+        assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(3700)  # Playroom3D's task resets run a primitive and often redraw: the slowest world
+def test_playroom3d_smoke_benchmark(tmp_path):
+    """Playroom3D through every stage, the paper's table beside ours."""
+    from plato_lerobot.worlds.playroom3d.env import TASKS
+
+    out = tmp_path / "smoke_playroom"
+    stdout = run(
+        [*benchmark_command(), "--world", "playroom3d", "--preset", "smoke", "--output", str(out)], timeout=3600
+    )
+    assert "| PLATO (paper) |" in stdout and "Cab-C" in stdout
+    results = json.loads((out / "results.json").read_text())
+    assert results["tasks"] == list(TASKS)
+    for row in results["methods"]:
+        assert all(row["tasks"][t]["n_episodes"] == 2 for t in results["tasks"])
+
+
+@pytest.mark.parametrize(
+    "flag",
+    [["--steps", "0"], ["--steps", "-5"], ["--episodes-per-task", "0"], ["--hours-of-play", "nan"], ["--jobs", "0"]],
+)
+def test_budgets_of_nothing_are_refused_when_parsed(flag, tmp_path, capsys):
+    """``--steps 0`` trained the config's 100,000 steps; ``--steps -5`` left a 0-step stage marked done."""
+    from plato_lerobot.benchmark import cli
+
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["--output", str(tmp_path / "b"), *flag])
+    assert exit_.value.code == 2 and f"argument {flag[0]}: must be above 0" in capsys.readouterr().err
+    assert not (tmp_path / "b").exists()
+
+
+def smoke_copy(smoke, tmp_path) -> tuple[Path, list[str]]:
+    out = tmp_path / "copy"
+    shutil.copytree(smoke[0], out)
+    return out, [*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--no-tsne"]
+
+
+def test_a_rerun_with_other_settings_refuses_naming_each_difference(smoke, tmp_path):
+    """A rerun kept 400-step stages under a 20-step label ('done before, kept') and relabelled results.json."""
+    out, command = smoke_copy(smoke, tmp_path)
+    before = (out / "runs" / "plato" / "seed0" / "train.done.json").read_text()
+    for flag, difference in (
+        (["--steps", "12"], "was made with steps 10 (this run: 12)"),
+        (["--episodes-per-task", "1"], "was made with episodes_per_task 2 (this run: 1)"),
+    ):
+        done = subprocess.run([*command, *flag], capture_output=True, text=True, cwd=REPO)
+        assert done.returncode == 2, done.stderr[-3000:]
+        assert difference in done.stderr and "another --output" in done.stderr and "--redo" in done.stderr
+    assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before, "nothing replaced"
+
+
+def test_a_rerun_with_another_segmentation_refuses(smoke, tmp_path):
+    out, command = smoke_copy(smoke, tmp_path)
+    done = subprocess.run(
+        [*command, "--segmentation", "motion", "--false-contact", "4"], capture_output=True, text=True, cwd=REPO
+    )
+    assert done.returncode == 1 and "another --output" in done.stderr
+    assert (
+        "segmentation 'contact' (this run: 'motion')" in done.stderr
+        and "false_contact 0.0 (this run: 4.0)" in done.stderr
+    )
+    made = json.loads((out / "data" / "play_segmented.done.json").read_text())
+    assert made["segmentation"] == "contact" and made["false_contact"] == 0.0
+
+
+@pytest.mark.slow  # ~2 min: a smoke benchmark of PLATO on play segmented without the contact sensor
+def test_smoke_benchmark_segmented_by_motion(tmp_path):
+    out = tmp_path / "motion"
+    run(
+        [
+            *benchmark_command(),
+            "--world",
+            "block2d",
+            "--preset",
+            "smoke",
+            "--methods",
+            "plato",
+            "--segmentation",
+            "motion",
+            "--no-tsne",
+            "--output",
+            str(out),
+        ]
+    )
+    assert json.loads((out / "data" / "play_segmented.done.json").read_text())["segmentation"] == "motion"
+    assert "--from-motion" in (out / "logs" / "segment_play.log").read_text().splitlines()[0]
+    assert "without the contact sensor" in (out / "results.md").read_text()
+    assert (
+        json.loads((out / "runs" / "plato" / "seed0" / "train.done.json").read_text())["settings"]["segmentation"]
+        == "motion"
+    )
+
+
+@pytest.mark.slow  # ~45 s: a retraining and its evaluation
+def test_redo_replaces_the_stages_made_with_other_settings(smoke, tmp_path):
+    out, command = smoke_copy(smoke, tmp_path)
+    stdout = run([*command, "--methods", "play_gcbc", "--steps", "12", "--redo", "train"])
+    assert "redone (--redo train)" in stdout
+    trained = json.loads((out / "runs" / "play_gcbc" / "seed0" / "train.done.json").read_text())
+    evaluated = json.loads((out / "runs" / "play_gcbc" / "seed0" / "eval.done.json").read_text())
+    assert trained["steps"] == 12 and evaluated["settings"]["train"]["steps"] == 12
+    assert json.loads((out / "results.json").read_text())["preset"]["steps"] == 12
+
+
+def children_of(pid: int) -> list[psutil.Process]:
+    try:
+        return psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def command_line(process: psutil.Process) -> str:
+    try:
+        return " ".join(process.cmdline())
+    except psutil.Error:  # ended (or a zombie) since it was listed
+        return ""
+
+
+def start_benchmark_until_training(out: Path) -> tuple[subprocess.Popen, psutil.Process]:
+    """A smoke benchmark in its own process, returned once its first lerobot-train is running."""
+    process = subprocess.Popen(
+        [
+            *benchmark_command(),
+            "--world",
+            "block2d",
+            "--preset",
+            "smoke",
+            "--output",
+            str(out),
+            "--no-tsne",
+            "--steps",
+            "100000",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+        env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )
+    deadline = time.time() + 300
+    while time.time() < deadline and process.poll() is None:
+        trainers = [c for c in children_of(process.pid) if "lerobot-train" in command_line(c)]
+        if trainers:
+            return process, trainers[0]
+        time.sleep(0.5)
+    raise AssertionError(f"no lerobot-train started: {process.communicate(timeout=60)}")
+
+
+@pytest.fixture
+def benchmarks_started():
+    """Processes a test starts, killed with whatever they started when it ends (a failed test leaves none)."""
+    started: list[subprocess.Popen] = []
+    yield started
+    for process in started:
+        for child in children_of(process.pid):
+            with contextlib.suppress(psutil.Error):
+                child.kill()
+        process.kill()
+        process.communicate()
+
+
+@pytest.mark.slow  # ~40 s: two benchmark start-ups
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc through psutil")
+def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tmp_path, benchmarks_started):
+    out = tmp_path / "bench"
+    process, trainer = start_benchmark_until_training(out)
+    benchmarks_started.append(process)
+    process.send_signal(signal.SIGINT)  # to the benchmark alone, as `kill -INT`; a terminal signals the whole group
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr[-3000:]
+    assert stderr.strip().splitlines()[-1].startswith("plato-benchmark interrupted") and "Traceback" not in stderr
+    psutil.wait_procs([trainer], timeout=30)
+    assert not trainer.is_running(), "lerobot-train outlived the benchmark"
+
+    process, trainer = start_benchmark_until_training(out)  # the rerun keeps the recorded play
+    benchmarks_started.append(process)
+    process.kill()
+    process.communicate(timeout=60)
+    gone, alive = psutil.wait_procs([trainer], timeout=30)
+    assert not alive, "lerobot-train outlived a SIGKILL of the benchmark (an orphan)"

@@ -1,0 +1,502 @@
+"""Goal-conditioned ACT / Diffusion Policy (gc_act, gc_diffusion), the noise options, and their
+place in plato-benchmark and the example.
+
+Unit tests use LeRobot's own classes and our processor step directly; the end-to-end tests record a
+tiny Block2D play dataset with plato-record's module, segment it, and run the real lerobot-train /
+lerobot-eval / example script in subprocesses. Nothing of our code paths is mocked.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature, PreTrainedConfig
+from lerobot.datasets import LeRobotDatasetMetadata
+from lerobot.policies.act.configuration_act import ACTConfig
+from lerobot.policies.act.modeling_act import ACTPolicy
+from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+from lerobot.policies.factory import get_policy_class, make_policy, make_pre_post_processors
+from lerobot.processor import PolicyProcessorPipeline
+
+import lerobot_policy_plato  # noqa: F401  (registers the policy and env types, as LeRobot's CLIs do)
+from plato_lerobot import features as F
+from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.batching import Windows
+from plato_lerobot.policies.common.goal_conditioning import AppendGoalStep, HindsightGoals
+from plato_lerobot.worlds.lerobot_envs import ObjectStateNoise, env_config_class
+from plato_lerobot.worlds.registry import WORLDS
+
+from helpers import BIN, REPO, run
+
+GC_TYPES = ("gc_act", "gc_diffusion")
+ROBOT, OBJECTS = 5, 8
+
+
+def make_config(policy_type: str, **kwargs) -> PreTrainedConfig:
+    config = PreTrainedConfig.get_choice_class(policy_type)(device="cpu", push_to_hub=False, **kwargs)
+    config.input_features = {
+        OBS_STATE: PolicyFeature(FeatureType.STATE, (ROBOT,)),
+        OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (OBJECTS,)),
+        OBS_GOAL: PolicyFeature(FeatureType.STATE, (OBJECTS,)),
+    }
+    config.output_features = {ACTION: PolicyFeature(FeatureType.ACTION, (3,))}
+    return config
+
+
+@pytest.fixture(scope="module")
+def play(block2d_play, tmp_path_factory) -> dict[str, Path]:
+    """A recorded Block2D play dataset (4 episodes) and its segmented copy (conftest.py), and a folder for runs."""
+    return {**block2d_play, "root": tmp_path_factory.mktemp("gc_runs")}
+
+
+def metadata(play) -> LeRobotDatasetMetadata:
+    return LeRobotDatasetMetadata("local/segmented", root=play["segmented"])
+
+
+# --- registration, config, processor step ------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "policy_type, config_base, policy_base",
+    [("gc_act", ACTConfig, ACTPolicy), ("gc_diffusion", DiffusionConfig, DiffusionPolicy)],
+)
+def test_types_are_thin_subclasses_of_lerobots_own(policy_type, config_base, policy_base):
+    policy_cls = get_policy_class(policy_type)
+    config = make_config(policy_type)
+    assert policy_cls.name == policy_type == config.type and type(config) is policy_cls.config_class
+    assert isinstance(config, config_base) and issubclass(policy_cls, policy_base)
+    assert config.goal_source == "hindsight" and config.state_noise_std == 0.0
+
+
+@pytest.mark.parametrize("policy_type", GC_TYPES)
+def test_model_sees_object_state_and_goal_in_one_input(policy_type):
+    config = make_config(policy_type)
+    policy = get_policy_class(policy_type)(config)
+    assert config.input_features[OBS_ENV_STATE].shape == (OBJECTS,)  # what the normaliser sees
+    assert config.env_state_feature.shape == (2 * OBJECTS,)  # what the network reads
+    if policy_type == "gc_act":
+        assert policy.model.encoder_env_state_input_proj.in_features == 2 * OBJECTS
+    else:  # the U-Net's FiLM condition: diffusion step embedding + n_obs_steps x (robot, object state + goal)
+        cond = next(p for n, p in policy.diffusion.unet.named_parameters() if n.endswith("cond_encoder.1.weight"))
+        assert cond.shape[1] == config.diffusion_step_embed_dim + config.n_obs_steps * (ROBOT + 2 * OBJECTS)
+
+
+def test_missing_goal_is_refused_with_the_fix():
+    config = make_config("gc_act")
+    del config.input_features[OBS_GOAL]
+    with pytest.raises(ValueError, match="plato-segment"):
+        get_policy_class("gc_act")(config)
+    config = make_config("gc_act")
+    config.input_features[OBS_GOAL] = PolicyFeature(FeatureType.STATE, (OBJECTS + 1,))
+    with pytest.raises(ValueError, match="the goal must be an object state"):
+        get_policy_class("gc_act")(config)
+    with pytest.raises(ValueError, match="goal_source"):
+        make_config("gc_act", goal_source="future")
+    with pytest.raises(ValueError, match="state_noise_keys"):
+        make_config("gc_diffusion", state_noise_keys=["observation.velocity"])
+
+
+def test_append_goal_step_concatenates_broadcasts_and_drops_the_goal():
+    step = AppendGoalStep()
+    objects, goal = torch.randn(3, OBJECTS), torch.randn(3, OBJECTS)
+    out = step.observation({OBS_STATE: torch.zeros(3, ROBOT), OBS_ENV_STATE: objects, OBS_GOAL: goal})
+    assert OBS_GOAL not in out and torch.equal(out[OBS_ENV_STATE], torch.cat([objects, goal], -1))
+    one = torch.randn(OBJECTS)  # a single world's goal stays 1-D after LeRobot's batch step
+    out = step.observation({OBS_ENV_STATE: objects, OBS_GOAL: one})
+    assert torch.equal(out[OBS_ENV_STATE][:, OBJECTS:], one.expand(3, -1))
+    windows = torch.randn(3, 2, OBJECTS)  # diffusion's observation window
+    out = step.observation({OBS_ENV_STATE: windows, OBS_GOAL: torch.randn(3, 2, OBJECTS)})
+    assert out[OBS_ENV_STATE].shape == (3, 2, 2 * OBJECTS)
+    with pytest.raises(KeyError, match="observation.goal"):
+        step.observation({OBS_ENV_STATE: objects})
+    features = {
+        PipelineFeatureType.OBSERVATION: {
+            OBS_ENV_STATE: PolicyFeature(FeatureType.ENV, (OBJECTS,)),
+            OBS_GOAL: PolicyFeature(FeatureType.STATE, (OBJECTS,)),
+        }
+    }
+    seen = step.transform_features(features)[PipelineFeatureType.OBSERVATION]
+    assert set(seen) == {OBS_ENV_STATE} and seen[OBS_ENV_STATE].shape == (2 * OBJECTS,)
+
+
+@pytest.mark.parametrize("policy_type", GC_TYPES)
+def test_goal_step_is_saved_with_the_processors_and_the_policy_round_trips(policy_type, tmp_path):
+    config = make_config(policy_type)
+    stats = {
+        key: {
+            "mean": torch.zeros(f.shape),
+            "std": torch.ones(f.shape),
+            "min": -torch.ones(f.shape),
+            "max": torch.ones(f.shape),
+        }
+        for key, f in {**config.input_features, **config.output_features}.items()
+    }
+    policy = get_policy_class(policy_type)(config)
+    pre, post = make_pre_post_processors(config, dataset_stats=stats)
+    policy.save_pretrained(tmp_path)
+    pre.save_pretrained(tmp_path)
+    post.save_pretrained(tmp_path)
+    saved = json.loads((tmp_path / "policy_preprocessor.json").read_text())
+    assert saved["steps"][-1]["registry_name"] == "plato_append_goal_to_environment_state"
+    loaded_pre = PolicyProcessorPipeline.from_pretrained(tmp_path, config_filename="policy_preprocessor.json")
+    loaded = get_policy_class(policy_type).from_pretrained(tmp_path)
+    obs = {OBS_STATE: torch.randn(ROBOT), OBS_ENV_STATE: torch.randn(OBJECTS), OBS_GOAL: torch.randn(OBJECTS)}
+    for module in (policy, loaded):
+        module.eval()
+        module.reset()
+    torch.manual_seed(0)
+    expected = policy.select_action(pre(dict(obs)))
+    torch.manual_seed(0)
+    assert torch.allclose(loaded.select_action(loaded_pre(dict(obs))), expected, atol=1e-6)
+
+
+# --- training goal and noise --------------------------------------------------------------
+
+
+def test_hindsight_goals_are_future_object_states_of_the_same_episode(play):
+    meta = metadata(play)
+    config = make_config("gc_act", hindsight_horizon=6)
+    goals = HindsightGoals(play["segmented"], config, meta.stats)
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.concat_tables(
+        pq.read_table(f, columns=["index", "episode_index", OBS_ENV_STATE])
+        for f in sorted(play["segmented"].glob("data/*/*.parquet"))
+    ).sort_by("index")
+    episode = table.column("episode_index").to_numpy()
+    objects = np.stack(table.column(OBS_ENV_STATE).to_numpy(zero_copy_only=False)).astype(np.float32)
+    mean, std = (np.asarray(meta.stats[OBS_GOAL][k], dtype=np.float32) for k in ("mean", "std"))
+    anchors = np.arange(len(episode))
+    drawn = goals.draw(anchors, np.random.default_rng(0)).numpy()
+    rng = np.random.default_rng(0)
+    ahead = rng.integers(1, 6, size=len(anchors))
+    for t in anchors:
+        last = np.flatnonzero(episode == episode[t])[-1]
+        g = min(t + ahead[t], last)
+        assert episode[g] == episode[t] and (g > t or t == last) and g - t <= 5
+        np.testing.assert_allclose(drawn[t], (objects[g] - mean) / (std + 1e-8), rtol=1e-4, atol=1e-4)
+
+
+@pytest.mark.parametrize("policy_type", GC_TYPES)
+def test_training_goal_and_noise_act_on_their_parts_only(play, policy_type):
+    meta = metadata(play)
+    n_obs = 2 if policy_type == "gc_diffusion" else None
+
+    def batch():
+        g = torch.Generator().manual_seed(1)
+        shape = (4, n_obs) if n_obs else (4,)
+        return {
+            OBS_STATE: torch.randn(*shape, ROBOT, generator=g),
+            OBS_ENV_STATE: torch.randn(*shape, 2 * OBJECTS, generator=g),
+            "index": torch.tensor([0, 5, 50, 100]),
+        }
+
+    def policy(**kwargs):
+        return make_policy(
+            PreTrainedConfig.get_choice_class(policy_type)(device="cpu", push_to_hub=False, **kwargs), ds_meta=meta
+        )
+
+    original = batch()
+    same = policy(goal_source="dataset").goal_conditioned_batch(original)
+    zero = policy(goal_source="dataset", state_noise_std=0.0, state_noise_keys=[OBS_STATE, OBS_ENV_STATE, OBS_GOAL])
+    if n_obs:  # the current frame's column goal for the whole observation window, nothing else changed
+        for out in (same, zero.goal_conditioned_batch(original)):
+            assert torch.equal(out[OBS_STATE], original[OBS_STATE])
+            assert torch.equal(out[OBS_ENV_STATE][:, -1], original[OBS_ENV_STATE][:, -1])
+            assert torch.equal(out[OBS_ENV_STATE][:, 0, :OBJECTS], original[OBS_ENV_STATE][:, 0, :OBJECTS])
+            assert torch.equal(out[OBS_ENV_STATE][:, 0, OBJECTS:], original[OBS_ENV_STATE][:, 1, OBJECTS:])
+        original[OBS_ENV_STATE][:, 0, OBJECTS:] = original[OBS_ENV_STATE][:, 1, OBJECTS:]
+    else:  # dataset goal, no noise: the batch LeRobot built, untouched
+        assert same is original and zero.goal_conditioned_batch(original) is original
+    hindsight = policy().goal_conditioned_batch(batch())
+    assert torch.equal(hindsight[OBS_STATE], original[OBS_STATE])
+    assert torch.equal(hindsight[OBS_ENV_STATE][..., :OBJECTS], original[OBS_ENV_STATE][..., :OBJECTS])
+    assert not torch.equal(hindsight[OBS_ENV_STATE][..., OBJECTS:], original[OBS_ENV_STATE][..., OBJECTS:])
+    if n_obs:  # one goal for the whole observation window
+        assert torch.equal(hindsight[OBS_ENV_STATE][:, 0, OBJECTS:], hindsight[OBS_ENV_STATE][:, 1, OBJECTS:])
+    noisy = policy(goal_source="dataset", state_noise_std=0.5, state_noise_keys=[OBS_ENV_STATE]).goal_conditioned_batch(
+        batch()
+    )
+    assert torch.equal(noisy[OBS_STATE], original[OBS_STATE])
+    assert torch.equal(noisy[OBS_ENV_STATE][..., OBJECTS:], original[OBS_ENV_STATE][..., OBJECTS:])  # goal part
+    delta = noisy[OBS_ENV_STATE][..., :OBJECTS] - original[OBS_ENV_STATE][..., :OBJECTS]
+    assert 0.3 < delta.std().item() < 0.7
+    robot = policy(goal_source="dataset", state_noise_std=0.5, state_noise_keys=[OBS_STATE]).goal_conditioned_batch(
+        batch()
+    )
+    assert not torch.equal(robot[OBS_STATE], original[OBS_STATE])
+    assert torch.equal(robot[OBS_ENV_STATE], original[OBS_ENV_STATE])
+    loss, _ = policy(state_noise_std=0.1).forward({**batch(), **action_batch(policy_type)})
+    assert torch.isfinite(loss)
+
+
+def action_batch(policy_type: str) -> dict:
+    length = 20 if policy_type == "gc_act" else 16
+    return {ACTION: torch.randn(4, length, 3), "action_is_pad": torch.zeros(4, length, dtype=torch.bool)}
+
+
+@pytest.mark.parametrize("policy_type", ["plato", "play_gcbc"])
+def test_play_methods_state_noise_changes_only_the_chosen_keys(play, policy_type):
+    meta = metadata(play)
+    config_cls = PreTrainedConfig.get_choice_class(policy_type)
+
+    def policy(**kwargs):
+        torch.manual_seed(0)
+        return make_policy(config_cls(device="cpu", push_to_hub=False, **kwargs), ds_meta=meta)
+
+    anchors = {"index": torch.arange(8)}
+    base = policy()
+    plain = policy(state_noise_std=0.0, state_noise_keys=[OBS_STATE, OBS_ENV_STATE, OBS_GOAL])
+    base.load_state_dict(plain.state_dict())
+    assert torch.equal(base.forward(anchors)[0], plain.forward(anchors)[0])  # 0 changes nothing
+    noisy = policy(state_noise_std=0.5, state_noise_keys=[OBS_ENV_STATE])
+    noisy.load_state_dict(plain.state_dict())
+    assert not torch.equal(noisy.forward(anchors)[0], plain.forward(anchors)[0])
+    g = torch.Generator().manual_seed(0)
+    windows = Windows(
+        torch.randn(64, 20, 5, generator=g),
+        torch.randn(64, 20, 8, generator=g),
+        torch.randn(64, 8, generator=g),
+        torch.randn(64, 20, 3, generator=g),
+        torch.zeros(64, 20, dtype=torch.bool),
+    )
+    out = noisy.noisy(windows, np.random.default_rng(0))
+    assert torch.equal(out.robot, windows.robot) and torch.equal(out.goal, windows.goal)
+    assert torch.equal(out.action, windows.action)
+    assert abs((out.objects - windows.objects).std().item() - 0.5) < 0.05
+    with pytest.raises(ValueError, match="state_noise_std"):
+        config_cls(state_noise_std=-1.0)
+
+
+# --- world-side object noise ------------------------------------------------------------------
+
+
+def test_env_object_noise_perturbs_only_the_observed_object_position_and_angle():
+    def rollout(steps: int = 5, **noise):
+        env = env_config_class("block2d")(task="push_left", **noise).make_task_env("push_left")
+        obs, _ = env.reset(seed=3)
+        seen, action = [obs], (env.action_space.low + env.action_space.high) / 2
+        for _ in range(steps):
+            seen.append(env.step(action)[0])
+        env.close()
+        return seen
+
+    def object_delta(noisy):
+        return np.stack(
+            [n[F.ENV_ENVIRONMENT_STATE] - c[F.ENV_ENVIRONMENT_STATE] for c, n in zip(zero, noisy, strict=True)]
+        )
+
+    bare = gym.make("plato/Block2D-v0", task="push_left")
+    obs, _ = bare.reset(seed=3)
+    zero = rollout()
+    for key in obs:
+        np.testing.assert_array_equal(zero[0][key], obs[key])  # 0: exactly the world's observation
+    bare.close()
+    noisy = rollout(object_noise_std=3.0)
+    for clean, perturbed in zip(zero, noisy, strict=True):
+        np.testing.assert_array_equal(clean[F.ENV_AGENT_POS], perturbed[F.ENV_AGENT_POS])
+        np.testing.assert_array_equal(clean[F.ENV_GOAL], perturbed[F.ENV_GOAL])
+    names = list(WORLDS["block2d"].environment_state_names)
+    position, angle = [names.index("x"), names.index("y")], names.index("angle")
+    delta = object_delta(noisy)
+    assert 1.5 < delta[:, position].std() < 4.5 and noisy[0][F.ENV_ENVIRONMENT_STATE].dtype == np.float32
+    others = [i for i in range(len(names)) if i not in position]
+    assert np.all(np.abs(delta[:, others]) < 1e-3), "velocities, angle and size stay exact"
+    turned = object_delta(rollout(object_angle_noise_std=0.1))
+    assert 0.04 < turned[:, angle].std() < 0.2 and np.all(np.abs(np.delete(turned, angle, axis=1)) < 1e-3)
+    envs = env_config_class("block2d")(task="push_left", object_noise_std=3.0).create_envs(n_envs=1)
+    assert isinstance(envs["push_left"][0].envs[0], ObjectStateNoise)
+    envs["push_left"][0].close()
+    with pytest.raises(ValueError, match="object_noise_std"):
+        env_config_class("block2d")(task="push_left", object_noise_std=-1.0).create_envs(n_envs=1)
+
+
+# --- lerobot-train + lerobot-eval + the example, tiny -------------------------------------------
+
+
+def lerobot_train(play, out: Path, policy_type: str, steps: int, *extra: str) -> str:
+    return run(
+        [
+            str(BIN / "lerobot-train"),
+            f"--policy.type={policy_type}",
+            "--dataset.repo_id=local/segmented",
+            f"--dataset.root={play['segmented']}",
+            "--policy.device=cpu",
+            "--policy.push_to_hub=false",
+            "--batch_size=4",
+            f"--steps={steps}",
+            f"--save_freq={steps}",
+            "--log_freq=1",
+            "--num_workers=0",
+            f"--output_dir={out}",
+            "--wandb.enable=false",
+            *extra,
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def checkpoints(play) -> dict[str, Path]:
+    """gc_act (hindsight goals, with state noise) and gc_diffusion (dataset goals), 2 steps each."""
+    found = {}
+    for policy_type, extra in (
+        ("gc_act", ["--policy.state_noise_std=0.05"]),
+        ("gc_diffusion", ["--policy.goal_source=dataset"]),
+    ):
+        out = play["root"] / f"train_{policy_type}"
+        log = lerobot_train(play, out, policy_type, 2, *extra)
+        assert "step:2 " in log
+        found[policy_type] = out / "checkpoints" / "last" / "pretrained_model"
+    return found
+
+
+@pytest.mark.parametrize("policy_type", GC_TYPES)
+def test_lerobot_train_then_lerobot_eval(play, checkpoints, policy_type, tmp_path):
+    checkpoint = checkpoints[policy_type]
+    config = json.loads((checkpoint / "config.json").read_text())
+    assert config["type"] == policy_type and config["input_features"][OBS_ENV_STATE]["shape"] == [OBJECTS]
+    run(
+        [
+            str(BIN / "lerobot-eval"),
+            f"--policy.path={checkpoint}",
+            "--env.type=plato_block2d",
+            "--env.task=push_left",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--eval.use_async_envs=false",
+            "--policy.device=cpu",
+            "--env.object_noise_std=1.0",
+            f"--output_dir={tmp_path / 'eval'}",
+        ]
+    )
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 1 and 0.0 <= info["overall"]["pc_success"] <= 100.0
+
+
+@pytest.mark.parametrize("policy_type", GC_TYPES)
+def test_example_script_runs_on_the_checkpoint(checkpoints, policy_type, tmp_path):
+    stdout = run(
+        [sys.executable, str(REPO / "examples" / "pretrained_plato.py")],
+        env={
+            "PLATO_CHECKPOINT": str(checkpoints[policy_type]),
+            "PLATO_POLICY_TYPE": policy_type,
+            "PLATO_TASKS": "push_left",
+            "PLATO_EPISODES": "1",
+            "PLATO_EXAMPLE_OUT": str(tmp_path),
+        },
+    )
+    assert f"{policy_type}:" in stdout and "push_left    success" in stdout and "no latent plan" in stdout
+    assert (tmp_path / "push_left.gif").read_bytes()[:4] == b"GIF8"
+    done = subprocess.run(
+        [sys.executable, str(REPO / "examples" / "pretrained_plato.py")],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env={
+            **os.environ,
+            "PLATO_CHECKPOINT": str(checkpoints[policy_type]),
+            "PLATO_POLICY_TYPE": "plato",
+            "PLATO_EXAMPLE_OUT": str(tmp_path),
+        },
+    )
+    assert done.returncode != 0 and f"holds a '{policy_type}' policy" in done.stderr
+
+
+def test_plain_act_without_goal_is_the_documented_reference(play, tmp_path):
+    """docs/training.md's no-goal reference command runs on a segmented Block2D dataset; its network has no goal input."""
+    docs = (REPO / "docs" / "training.md").read_text()
+    assert "--policy.type=act" in docs and "--policy.type=diffusion" in docs
+    out = tmp_path / "act"
+    lerobot_train(
+        play,
+        out,
+        "act",
+        2,
+        "--policy.chunk_size=20",
+        "--policy.n_action_steps=10",
+        "--policy.dim_model=256",
+        "--policy.dim_feedforward=1024",
+        "--policy.pretrained_backbone_weights=null",
+        '--policy.normalization_mapping={"VISUAL": "MEAN_STD", "STATE": "MEAN_STD", "ENV": "MEAN_STD", '
+        '"ACTION": "MEAN_STD"}',
+    )
+    checkpoint = out / "checkpoints" / "last" / "pretrained_model"
+    policy = get_policy_class("act").from_pretrained(checkpoint)
+    assert policy.model.encoder_env_state_input_proj.in_features == OBJECTS  # object state only: no goal
+    run(
+        [
+            str(BIN / "lerobot-eval"),
+            f"--policy.path={checkpoint}",
+            "--env.type=plato_block2d",
+            "--env.task=push_left",
+            "--eval.n_episodes=1",
+            "--eval.batch_size=1",
+            "--eval.use_async_envs=false",
+            "--policy.device=cpu",
+            f"--output_dir={tmp_path / 'eval'}",
+        ]
+    )
+
+
+# --- the benchmark ----------------------------------------------------------------------------
+
+
+def test_benchmark_knows_the_gc_methods_and_keeps_the_play_presets_to_the_play_methods(tmp_path):
+    from plato_lerobot.benchmark.presets import METHOD_NAMES, METHODS, PRESETS
+    from plato_lerobot.benchmark.runner import Benchmark
+
+    assert {"gc_act", "gc_diffusion"} <= set(METHODS) and METHOD_NAMES["gc_act"] == "GC-ACT"
+    assert not {"gc_act", "gc_diffusion"} & set(PRESETS["paper"].methods)
+    bench = Benchmark(tmp_path, "block2d", PRESETS["cpu"], quiet=True)
+    assert "--policy.optimizer_lr=0.003" in bench.policy_flags("play_gcbc")
+    assert "--policy.windows_per_frame=8" in bench.policy_flags("play_gcbc")
+    gc_flags = bench.policy_flags("gc_act")  # configs/block2d/gc_act.json's, not the preset's
+    assert "--policy.optimizer_lr=0.0001" in gc_flags and "--policy.chunk_size=20" in gc_flags
+    assert not any(f == "--policy.optimizer_lr=0.003" or "windows_per_frame" in f for f in gc_flags)
+    assert bench.windows_per_frame("gc_diffusion") == 1 and bench.windows_per_frame("plato") == 8
+
+
+@pytest.mark.slow
+def test_smoke_benchmark_with_the_gc_methods(tmp_path):
+    """plato-benchmark --methods play_gcbc gc_act gc_diffusion: one table, bar chart and timing table;
+    --method-steps gives one method its own budget."""
+    out = tmp_path / "smoke"
+    stdout = run(
+        [
+            str(BIN / "plato-benchmark"),
+            "--world",
+            "block2d",
+            "--preset",
+            "smoke",
+            "--output",
+            str(out),
+            "--methods",
+            "play_gcbc",
+            "gc_act",
+            "gc_diffusion",
+            "--method-steps",
+            "gc_act=6",
+            "--no-tsne",
+        ],
+        timeout=3600,
+    )
+    results = json.loads((out / "results.json").read_text())
+    assert [row["method"] for row in results["methods"]] == ["play_gcbc", "gc_act", "gc_diffusion"]
+    assert [row["steps"] for row in results["methods"]] == [10, 6, 10]
+    for row in results["methods"]:
+        assert row["samples_per_s_mean"] > 0 and row["train_s_mean"] > 0
+        assert all(cell["n_episodes"] == 2 for cell in row["tasks"].values())
+    assert results["methods"][1]["diagnose"] is None  # plato-diagnose is for the play methods
+    markdown = (out / "results.md").read_text()
+    assert "| GC-ACT (ours) |" in markdown and "| GC-Diffusion |" in markdown and "| GC-ACT |" in stdout
+    assert (out / "success_bars.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -1,0 +1,160 @@
+"""The in-memory samplers against exact distributions enumerated from docs/reference.md, 'Window sampling'.
+
+The reference is written the slow, obvious way, per interaction, from that description (not
+from the vectorised code): it enumerates every outcome (interaction, tau^(i) start, tau^(-)
+start, goal) with its exact probability. Many vectorised draws must fit it (chi-square).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from plato_lerobot.datasets import segment as seg
+from plato_lerobot.features import OBS_ENV_STATE, SEGMENTATION_COLUMNS
+from plato_lerobot.policies.common.sampler import (
+    InteractionSampler,
+    NotSegmentedError,
+    PlayFrames,
+    WindowSampler,
+)
+
+H, S = 8, 4
+DRAWS = 200_000
+
+
+def synthetic_frames() -> tuple[PlayFrames, list[tuple[int, int, int, int, int, int]]]:
+    """Three short episodes with contacts at the start, the middle, back to back and at the very end.
+
+    Returns the frames and the interactions as (episode first frame, L, start, cs, ce, end).
+    """
+    lengths = [40, 30, 25]
+    runs = [[(2, 4), (14, 20)], [(5, 6), (13, 14), (27, 29)], [(10, 24)]]  # raw inclusive runs
+    contact = np.concatenate([contact_of(n, r) for n, r in zip(lengths, runs, strict=True)])
+    offsets = np.r_[0, np.cumsum(lengths)]
+    result = seg.segment(contact, offsets, seg.SegmentationParams(), np.random.default_rng(0))
+    n = int(offsets[-1])
+    frames = PlayFrames(
+        offsets=offsets,
+        state=np.zeros((n, 5), np.float32),
+        env_state=np.zeros((n, 8), np.float32),
+        action=np.zeros((n, 3), np.float32),
+        ranges={key: result.columns[key] for key in result.columns},
+    )
+    k = result.interactions
+    interactions = [
+        (
+            int(offsets[e]),
+            int(lengths[e]),
+            int(a) - int(offsets[e]),
+            int(b) - int(offsets[e]),
+            int(c) - int(offsets[e]),
+            int(d) - int(offsets[e]),
+        )
+        for e, a, b, c, d in zip(k.episode, k.start, k.cs, k.ce, k.end, strict=True)
+    ]
+    return frames, interactions
+
+
+def contact_of(n: int, runs: list[tuple[int, int]]) -> np.ndarray:
+    c = np.zeros(n, bool)
+    for a, b in runs:
+        c[a : b + 1] = True
+    return c
+
+
+def reference_plato(interactions, goal_mode: str) -> dict[tuple, Fraction]:
+    """Exact P(interaction, tau_i start, tau_- start, goal of tau_i, goal of tau_-) of PLATO's sampler."""
+    probabilities: dict[tuple, Fraction] = {}
+    for k, (base, length, start, cs, ce, end) in enumerate(interactions):
+        p_k = Fraction(1, len(interactions))
+        lo, hi = max(cs - S, start), min(ce + S, end)
+        int_starts = range(lo, max(hi + 1 - H, lo) + 1)
+        pe = min(max(cs - 1 + S, start), hi)
+        pre_starts = range(start, max(pe + 1 - H, start) + 1)
+        for a in int_starts:
+            last = min(a + H - 1, length - 1)
+            for b in pre_starts:
+                pre_last = min(b + H - 1, length - 1)
+                if goal_mode == "paper":
+                    goals = [(g, g) for g in range(last, max(end - 1, last) + 1)]
+                else:
+                    goals = [(last, pre_last)]
+                for g, pg in goals:
+                    key = (k, base + a, base + b, base + g, base + pg)
+                    probabilities[key] = p_k / len(int_starts) / len(pre_starts) / len(goals)
+    return probabilities
+
+
+def reference_windows(lengths: np.ndarray, offsets: np.ndarray, mode: str) -> dict[tuple, Fraction]:
+    """Exact P(window start) of the fixed-H sampler (released: episodes ∝ 1 / max(L - H, 1); uniform: ∝ it)."""
+    n_starts = [max(int(length) - H, 1) for length in lengths]
+    weights = [Fraction(1, n) if mode == "released_code" else Fraction(n) for n in n_starts]
+    total = sum(weights)
+    return {(int(offsets[e]) + s,): weights[e] / total / n for e, n in enumerate(n_starts) for s in range(n)}
+
+
+def assert_fits(counts: Counter, probabilities: dict[tuple, Fraction], draws: int) -> None:
+    """Every drawn outcome is possible, and the counts fit the exact probabilities (chi-square)."""
+    impossible = set(counts) - set(probabilities)
+    assert not impossible, f"outcomes the reference never produces: {sorted(impossible)[:5]}"
+    expected = np.array([float(p) * draws for p in probabilities.values()])
+    observed = np.array([counts.get(key, 0) for key in probabilities])
+    chi2 = float(((observed - expected) ** 2 / expected).sum())
+    dof = len(expected) - 1
+    assert chi2 < dof + 6 * np.sqrt(2 * dof), f"chi-square {chi2:.0f} for {dof} degrees of freedom"
+
+
+def test_synthetic_data_covers_the_edge_cases():
+    _, interactions = synthetic_frames()
+    # back-to-back contacts (start = previous ce), and one that runs to the episode's end (ce = L)
+    assert any(start > 0 for _, _, start, *_ in interactions)
+    assert any(ce == length for _, length, _, _, ce, _ in interactions)
+
+
+@pytest.mark.parametrize("goal_mode", ["paper", "released_code"])
+def test_interaction_sampler_is_exact(goal_mode):
+    frames, interactions = synthetic_frames()
+    sampler = InteractionSampler(frames, H, S, S, goal_mode)
+    d = sampler.sample(np.random.default_rng(1), DRAWS)
+    keys = zip(d.interaction, d.window[:, 0], d.pre_window[:, 0], d.goal, d.pre_goal, strict=True)
+    counts = Counter(tuple(int(v) for v in key) for key in keys)
+    assert_fits(counts, reference_plato(interactions, goal_mode), DRAWS)
+
+
+def test_windows_repeat_the_last_frame_past_the_episode_end():
+    frames, _ = synthetic_frames()
+    d = InteractionSampler(frames, H, S, S, "paper").sample(np.random.default_rng(2), 5000)
+    assert (np.diff(d.window, axis=1) >= 0).all() and (np.diff(d.window, axis=1) <= 1).all()
+    episode_of = np.searchsorted(frames.offsets, d.window, side="right") - 1
+    assert (episode_of == episode_of[:, :1]).all(), "a window crossed an episode boundary"
+    assert (d.window[:, -1] == frames.offsets[-1] - 1).any(), "the contact at the dataset's end was never reached"
+
+
+@pytest.mark.parametrize("mode", ["released_code", "uniform"])
+def test_window_sampler_is_exact(mode):
+    frames, _ = synthetic_frames()
+    d = WindowSampler(frames, H, mode).sample(np.random.default_rng(3), DRAWS)
+    assert (d.goal == d.window[:, -1]).all()
+    counts = Counter((int(v),) for v in d.window[:, 0])
+    assert_fits(counts, reference_windows(frames.episode_lengths, frames.offsets, mode), DRAWS)
+
+
+def test_an_off_by_one_sampler_is_caught():
+    """The exactness check has teeth: shifting every goal by one frame must fail it."""
+    frames, interactions = synthetic_frames()
+    d = InteractionSampler(frames, H, S, S, "paper").sample(np.random.default_rng(4), DRAWS)
+    shifted = zip(d.interaction, d.window[:, 0], d.pre_window[:, 0], d.goal + 1, d.pre_goal + 1, strict=True)
+    counts = Counter(tuple(int(v) for v in key) for key in shifted)
+    with pytest.raises(AssertionError):
+        assert_fits(counts, reference_plato(interactions, "paper"), DRAWS)
+
+
+def test_unsegmented_dataset_names_plato_segment(tmp_path):
+    features = {OBS_ENV_STATE: {"dtype": "float32", "shape": (8,)}}
+    with pytest.raises(NotSegmentedError, match="plato-segment"):
+        PlayFrames.from_root(tmp_path, features, "local/raw")
+    assert set(SEGMENTATION_COLUMNS) - set(features)

@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from plato_lerobot.benchmark.cli import world_tasks
 from plato_lerobot.benchmark.presets import METHOD_NAMES
 from plato_lerobot.benchmark.runner import Benchmark, RunKey, load_benchmark, write_json
+from plato_lerobot.scripts.plato_benchmark import world_tasks
 
 KL_LINE = re.compile(r"step:\S+ .*? kl:(?P<kl>[\d.e+-]+)")
 SPIKE = 1e6

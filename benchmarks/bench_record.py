@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from plato_lerobot.datasets import record
+from plato_lerobot.datasets import record, record_sources
 from plato_lerobot.datasets.writer import ImagelessEpisodeWriter
 
 WRITERS = {"ImagelessEpisodeWriter": ImagelessEpisodeWriter, "LeRobot save_episode": lambda dataset: dataset}
@@ -46,14 +46,14 @@ def main() -> None:
     embed_seconds = time_embed_images()
     totals = {name: {"play": 0.0, "save": 0.0, "frames": 0} for name in WRITERS}
     with tempfile.TemporaryDirectory() as tmp:
-        env = record.make_world("block2d")
+        env = record_sources.make_world("block2d")
         savers = {}
         for name, make in WRITERS.items():
             dataset = record.open_dataset("local/bench", Path(tmp) / name, "block2d", env, video=False, resume=False)
             savers[name] = (dataset, make(dataset))
         for episode in range(args.episodes):
             for name, (dataset, saver) in savers.items():
-                player = record.make_player("scripted", "block2d", env, np.random.default_rng([0, episode]))
+                player = record_sources.make_player("scripted", "block2d", env, np.random.default_rng([0, episode]))
                 start = time.perf_counter()
                 frames, _, _ = record.record_episode(env, player, dataset, episode, video=False, max_steps=2000)
                 middle = time.perf_counter()

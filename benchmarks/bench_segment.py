@@ -118,7 +118,7 @@ def write_raw_dataset(root: Path, n_frames: int, rng: np.random.Generator) -> st
 
 
 def bench_end_to_end(n_frames: int, workdir: Path) -> None:
-    from plato_lerobot.datasets import segment as seg
+    from plato_lerobot.scripts import plato_segment
 
     raw_root, out_root = workdir / "raw", workdir / "segmented"
     started = time.perf_counter()
@@ -126,7 +126,7 @@ def bench_end_to_end(n_frames: int, workdir: Path) -> None:
     print(f"(wrote the {n_frames:,}-frame raw dataset in {time.perf_counter() - started:.1f} s)")
 
     started = time.perf_counter()
-    seg.main(["--input", str(raw_root), "--input-repo-id", repo_id, "--output", str(out_root)])
+    plato_segment.main(["--input", str(raw_root), "--input-repo-id", repo_id, "--output", str(out_root)])
     seconds = time.perf_counter() - started
     print(
         f"end to end (plato-segment main, load + transform + write + stats): "

@@ -49,7 +49,7 @@ def make_dataset(folder: Path, episodes: int, env: dict) -> tuple[Path, str]:
         [
             sys.executable,
             "-m",
-            "plato_lerobot.datasets.record",
+            "plato_lerobot.scripts.plato_record",
             "--world",
             "block2d",
             "--episodes",
@@ -67,7 +67,7 @@ def make_dataset(folder: Path, episodes: int, env: dict) -> tuple[Path, str]:
         [
             sys.executable,
             "-m",
-            "plato_lerobot.datasets.segment",
+            "plato_lerobot.scripts.plato_segment",
             "--input",
             str(raw),
             "--input-repo-id",

@@ -12,7 +12,7 @@ numpy; every goal demo and replay array).
     python benchmarks/world_identity.py capture /tmp/after
     python benchmarks/world_identity.py compare /tmp/before /tmp/after
 
-Only public entry points are used (``plato_lerobot.datasets.record.main``, ``gym.make``), so the
+Only public entry points are used (the ``plato-record`` command, ``gym.make``), so the
 same script runs on both sides of a refactor.
 """
 
@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import subprocess
 import sys
 from pathlib import Path
 
@@ -76,15 +77,15 @@ def capture(out: Path, worlds: list[str]) -> None:
     import gymnasium as gym
 
     import plato_lerobot  # noqa: F401
-    from plato_lerobot.datasets import record
 
     out.mkdir(parents=True, exist_ok=True)
     for world, episodes, seed in RECORDINGS:
         if world not in worlds:
             continue
         root = out / f"play_{world}"
-        record.main(
+        subprocess.run(
             [
+                str(Path(sys.executable).parent / "plato-record"),
                 "--world",
                 world,
                 "--episodes",
@@ -95,7 +96,8 @@ def capture(out: Path, worlds: list[str]) -> None:
                 str(root),
                 "--repo-id",
                 f"local/{world}_identity",
-            ]
+            ],
+            check=True,
         )
         np.savez(out / f"play_{world}.npz", **_dataset_arrays(root))
         print(f"recorded {world}: {episodes} episodes, seed {seed}", flush=True)

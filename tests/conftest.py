@@ -41,7 +41,7 @@ def block2d_play(tmp_path_factory) -> dict:
     raw, segmented = root / "raw", root / "segmented"
     for command in (
         [
-            "plato_lerobot.datasets.record",
+            "plato_lerobot.scripts.plato_record",
             "--world",
             "block2d",
             "--episodes",
@@ -54,7 +54,7 @@ def block2d_play(tmp_path_factory) -> dict:
             "0",
         ],
         [
-            "plato_lerobot.datasets.segment",
+            "plato_lerobot.scripts.plato_segment",
             "--input",
             str(raw),
             "--input-repo-id",

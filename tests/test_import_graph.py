@@ -94,7 +94,7 @@ def find_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_graph_sees_module_and_function_level_imports():
     graph = import_graph()
     assert "plato_lerobot.worlds.registry" in graph["plato_lerobot.worlds"]  # module level, absolute
-    assert "plato_lerobot.play.demonstrator" in graph["plato_lerobot.datasets.record"]  # inside a function
+    assert "plato_lerobot.play.demonstrator" in graph["plato_lerobot.datasets.record_sources"]  # inside a function
     assert "plato_lerobot.features" in graph["plato_lerobot.worlds.base"]  # ``from plato_lerobot import features``
 
 

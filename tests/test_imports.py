@@ -19,9 +19,13 @@ BLOCK2D_ONLY = textwrap.dedent(
     import plato_lerobot
     import plato_lerobot.worlds.block2d.env
     from plato_lerobot.datasets import record, segment
+    from plato_lerobot.scripts import plato_record
     from plato_lerobot.worlds import lerobot_envs
+    from plato_lerobot.scripts import plato_record
     from plato_lerobot.play import demonstrator, keyboard
+    from plato_lerobot.scripts import plato_record
     from plato_lerobot.worlds.block2d import primitives as block2d_primitives
+    from plato_lerobot.scripts import plato_record
 
     env = gym.make("plato/Block2D-v0", task="lift")
     obs, _ = env.reset(seed=0)
@@ -30,7 +34,7 @@ BLOCK2D_ONLY = textwrap.dedent(
     play = demonstrator.ScriptedPlay("block2d", np.random.default_rng(0))
     play.reset(obs)
     assert play.act(obs) is not None
-    record.main(["--world", "block2d", "--episodes", "1", "--max-episode-steps", "5",
+    plato_record.main(["--world", "block2d", "--episodes", "1", "--max-episode-steps", "5",
                  "--root", sys.argv[1], "--repo-id", "local/play"])
     assert "pybullet" not in sys.modules, "a Block2D code path imported pybullet"
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 
 from huggingface_hub import get_token
@@ -29,7 +28,7 @@ def require_hub_token() -> None:
 
 
 def repo_id(text: str) -> str:
-    """An argparse type: a repo id by the Hub's rules (``namespace/name``, letters, digits, ``-_.``).
+    """``text`` if it is a repo id by the Hub's rules (``namespace/name``, letters, digits, ``-_.``); a ValueError naming them otherwise.
 
     LeRobot keeps a dataset without ``--root`` at ``HF_LEROBOT_HOME/<repo id>``, so an id such as
     ``../../x`` would write outside it, and one with spaces could never be pushed.
@@ -37,7 +36,7 @@ def repo_id(text: str) -> str:
     try:
         validate_repo_id(text)
     except HFValidationError:
-        raise argparse.ArgumentTypeError(
+        raise ValueError(
             f"{text!r} is not a Hub repo id: use namespace/name of letters, digits, "
             "'-', '_' and '.', e.g. local/block2d_play or user/block2d_play"
         ) from None

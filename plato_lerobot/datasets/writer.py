@@ -12,7 +12,7 @@ LeRobot's ``add_frame`` (its validation, timestamps, frame indices); saving then
 episode's parquet rows with pyarrow in LeRobot's schema and file layout (chunk/file indices,
 size-capped data files, a fresh file when a recording resumes) and hands the episode's metadata and
 statistics to LeRobot's own ``compute_episode_stats`` and ``LeRobotDatasetMetadata.save_episode``.
-What lands on disk is what ``save_episode`` writes (tests/test_record.py compares both).
+What lands on disk is what ``save_episode`` writes (tests/datasets/test_record.py compares both).
 Datasets with cameras keep LeRobot's ``save_episode``, which encodes their videos.
 """
 

@@ -1,9 +1,14 @@
-"""What every world's scripted primitives share: a generator of waypoints, stepped with scenes."""
+"""What every world's scripted primitives share: a generator of waypoints, stepped with scenes.
+
+Also the two interfaces play is written against: a world's primitive library (its
+``worlds/<world>/primitives.py`` module) and a player (scripted, keyboard, goal-demo replay), which
+the recorder steps the same way.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Generator
-from typing import Any
+from collections.abc import Generator, Sequence
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -37,3 +42,39 @@ class Primitive:
         self._started = True
         self.steps += 1
         return action
+
+
+@runtime_checkable
+class PrimitiveLibrary(Protocol):
+    """A world's ``primitives.py`` module, as the demonstrator uses it.
+
+    ``Scene.from_obs(obs)`` reads what the primitives look at; ``feasible_choices(scene)`` lists the
+    primitives the scene allows (each a choice with ``kind`` and ``name``); ``make_primitive(scene,
+    choice, rng, single=False)`` draws its random parameters and returns the running
+    :class:`Primitive` (``single``: the goal generator's mode, no retreat); ``KINDS`` are its kinds.
+    A library may also define ``draw_choice(scene, choices, rng, previous)`` (its own weights; the
+    default is uniform over kinds, then sides) and ``CHAIN_LENGTH`` (a randint range of primitives
+    per episode).
+    """
+
+    Scene: type
+    KINDS: Sequence[str]
+
+    def feasible_choices(self, scene) -> list: ...
+
+    def make_primitive(self, scene, choice, rng: np.random.Generator, single: bool = False) -> Primitive: ...
+
+
+class Player(Protocol):
+    """Anything that plays an episode: ``reset`` at its start, then ``act`` until it returns None.
+
+    ``task`` names what it is playing (the primitive in progress, ``keyboard_play``, a goal demo's
+    task): the recorder writes it as each frame's LeRobot task.
+    """
+
+    @property
+    def task(self) -> str: ...
+
+    def reset(self, obs: dict) -> None: ...
+
+    def act(self, obs: dict) -> np.ndarray | None: ...

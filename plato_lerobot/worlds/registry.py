@@ -16,6 +16,10 @@ import importlib
 from dataclasses import dataclass, field
 from importlib.resources import files
 from importlib.resources.abc import Traversable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from plato_lerobot.play.primitive import PrimitiveLibrary
 
 WORLDS_PACKAGE = "plato_lerobot.worlds"
 
@@ -457,7 +461,7 @@ def load(reference: str):
     return getattr(loaded, attribute) if attribute else loaded
 
 
-def primitive_library(name: str):
+def primitive_library(name: str) -> PrimitiveLibrary:
     """The scripted primitives of world ``name``, importing only that world's library."""
     return load(world(name).primitives)
 

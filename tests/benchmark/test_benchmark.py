@@ -30,7 +30,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 def benchmark_command() -> list[str]:
     script = BIN / "plato-benchmark"
-    return [str(script)] if script.exists() else [sys.executable, "-m", "plato_lerobot.benchmark.cli"]
+    return [str(script)] if script.exists() else [sys.executable, "-m", "plato_lerobot.scripts.plato_benchmark"]
 
 
 @pytest.fixture(scope="module")
@@ -171,7 +171,7 @@ def test_diagnose_reports_prior_and_posterior_rollouts(smoke, tmp_path):
         [
             sys.executable,
             "-m",
-            "plato_lerobot.benchmark.diagnostics",
+            "plato_lerobot.scripts.plato_diagnose",
             "--checkpoint",
             str(checkpoint),
             "--dataset",
@@ -224,7 +224,7 @@ def test_diagnose_refuses_bad_input_with_the_fix(smoke):
         [
             sys.executable,
             "-m",
-            "plato_lerobot.benchmark.diagnostics",
+            "plato_lerobot.scripts.plato_diagnose",
             "--checkpoint",
             str(checkpoint),
             "--tasks",
@@ -239,7 +239,7 @@ def test_diagnose_refuses_bad_input_with_the_fix(smoke):
         ([str(checkpoint), "--dataset", str(out / "data" / "play")], "not segmented"),
     ):
         done = subprocess.run(
-            [sys.executable, "-m", "plato_lerobot.benchmark.diagnostics", "--checkpoint", *args],
+            [sys.executable, "-m", "plato_lerobot.scripts.plato_diagnose", "--checkpoint", *args],
             capture_output=True,
             text=True,
         )
@@ -294,7 +294,7 @@ def test_mean_se_and_eval_parsing():
 
 def test_every_world_has_a_benchmark_in_the_papers_task_order():
     """The benchmark runs every registered world, its tasks in the paper's column order."""
-    from plato_lerobot.benchmark.cli import build_parser, world_tasks
+    from plato_lerobot.scripts.plato_benchmark import build_parser, world_tasks
     from plato_lerobot.worlds.registry import WORLDS
 
     world_choices = next(action.choices for action in build_parser()._actions if action.dest == "world")
@@ -305,7 +305,7 @@ def test_every_world_has_a_benchmark_in_the_papers_task_order():
 
 def test_3d_cpu_preset_evaluates_fewer_episodes_and_flags_override_it():
     """A 3D episode is ~25x slower than a Block2D one: the cpu preset halves its evaluation there only."""
-    from plato_lerobot.benchmark.cli import build_parser, resolve_preset
+    from plato_lerobot.scripts.plato_benchmark import build_parser, resolve_preset
 
     parser = build_parser()
     block2d = resolve_preset(parser.parse_args(["--preset", "cpu", "--output", "o"]))
@@ -320,7 +320,7 @@ def test_3d_cpu_preset_evaluates_fewer_episodes_and_flags_override_it():
 
 def test_method_steps_override_one_method_and_bad_values_name_the_form(capsys):
     """--method-steps: an equal wall-clock budget gives ACT / Diffusion their own step count."""
-    from plato_lerobot.benchmark.cli import build_parser, resolve_preset
+    from plato_lerobot.scripts.plato_benchmark import build_parser, resolve_preset
 
     parser = build_parser()
     preset = resolve_preset(
@@ -335,7 +335,7 @@ def test_method_steps_override_one_method_and_bad_values_name_the_form(capsys):
         with pytest.raises(SystemExit):
             parser.parse_args(["--output", "o", "--method-steps", bad])
         assert "METHOD=STEPS" in capsys.readouterr().err
-    from plato_lerobot.benchmark.cli import main
+    from plato_lerobot.scripts.plato_benchmark import main
 
     with pytest.raises(SystemExit):
         main(["--output", "o", "--methods", "plato", "--method-steps", "gc_act=5"])
@@ -405,7 +405,7 @@ def test_playroom3d_smoke_benchmark(tmp_path):
 )
 def test_budgets_of_nothing_are_refused_when_parsed(flag, tmp_path, capsys):
     """``--steps 0`` trained the config's 100,000 steps; ``--steps -5`` left a 0-step stage marked done."""
-    from plato_lerobot.benchmark import cli
+    from plato_lerobot.scripts import plato_benchmark as cli
 
     with pytest.raises(SystemExit) as exit_:
         cli.main(["--output", str(tmp_path / "b"), *flag])

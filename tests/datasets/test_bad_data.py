@@ -26,9 +26,9 @@ from lerobot.policies.factory import make_policy
 
 import lerobot_policy_plato  # noqa: F401  (registers the policy types)
 from plato_lerobot import features as F
-from plato_lerobot.datasets import record, segment as seg
 from plato_lerobot.datasets.integrity import NonFiniteDataError
 from plato_lerobot.policies.common.finite import NonFiniteLossError
+from plato_lerobot.scripts import plato_record, plato_segment
 
 from helpers import REPO
 
@@ -40,7 +40,7 @@ BAD_EPISODE, BAD_FRAME = 1, 7
 @pytest.fixture(scope="module")
 def play(tmp_path_factory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("non_finite")
-    record.main(
+    plato_record.main(
         [
             "--world",
             "block2d",
@@ -56,7 +56,9 @@ def play(tmp_path_factory) -> dict[str, Path]:
             str(root / "raw"),
         ]
     )
-    seg.main(["--input", str(root / "raw"), "--input-repo-id", "local/raw", "--output", str(root / "segmented")])
+    plato_segment.main(
+        ["--input", str(root / "raw"), "--input-repo-id", "local/raw", "--output", str(root / "segmented")]
+    )
     return {"raw": root / "raw", "segmented": root / "segmented"}
 
 
@@ -82,7 +84,7 @@ def poisoned_copy(source: Path, target: Path, key: str, value: float = float("na
 def test_plato_segment_names_the_column_episode_and_frame(play, tmp_path, capsys):
     raw = poisoned_copy(play["raw"], tmp_path / "raw", F.OBS_ENV_STATE)
     with pytest.raises(SystemExit) as exit_:
-        seg.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
+        plato_segment.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
     assert exit_.value.code == 2
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert line.startswith("plato-segment: error:") and f"'{F.OBS_ENV_STATE}'" in line
@@ -95,7 +97,7 @@ def test_plato_segment_replaces_stats_an_edit_made_stale_and_keeps_the_rest(play
     The output's are computed from the data; the untouched columns keep the recorder's, bit for bit."""
     raw = poisoned_copy(play["raw"], tmp_path / "raw", F.ACTION, value=1e4)
     with caplog.at_level("WARNING"):
-        seg.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
+        plato_segment.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
     assert f"statistics of {F.ACTION} do not match its data" in caplog.text
     before = json.loads((raw / "meta" / "stats.json").read_text())
     after = json.loads((tmp_path / "out" / "meta" / "stats.json").read_text())
@@ -140,7 +142,7 @@ def test_plato_segment_refuses_another_rate_than_the_worlds(play, tmp_path, caps
     info = json.loads((raw / "meta" / "info.json").read_text())
     (raw / "meta" / "info.json").write_text(json.dumps({**info, "fps": 30}))
     with pytest.raises(SystemExit):
-        seg.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
+        plato_segment.main(["--input", str(raw), "--input-repo-id", "local/raw", "--output", str(tmp_path / "out")])
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert "says fps 30, but block2d play is recorded at 10 Hz" in line and not (tmp_path / "out").exists()
 

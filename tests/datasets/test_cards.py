@@ -12,7 +12,8 @@ from lerobot.datasets.utils import create_lerobot_dataset_card
 from test_segment import run_cli, write_raw_dataset
 
 from plato_lerobot import features as F
-from plato_lerobot.datasets import cards, record
+from plato_lerobot.datasets import cards
+from plato_lerobot.scripts import plato_record
 from plato_lerobot.worlds.registry import WORLDS
 
 PLACEHOLDERS = ("[More Information Needed]", "https://github.com/)")
@@ -94,7 +95,7 @@ def test_pushed_segmented_card_names_repo_ids_only(raw_and_segmented, captured_p
 
 def test_pushed_play_card_names_repo_ids_only(captured_push, tmp_path):
     root = tmp_path / "play"
-    record.main(
+    plato_record.main(
         [
             "--world",
             "block2d",

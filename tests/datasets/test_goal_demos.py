@@ -8,13 +8,13 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 import plato_lerobot  # noqa: F401  (registers plato/Block2D-v0)
 from plato_lerobot import features as F
-from plato_lerobot.datasets import record
+from plato_lerobot.scripts import plato_record
 from plato_lerobot.worlds.block2d.env import TASKS
 
 
 def test_goal_demo_episodes_cover_every_task_and_replay_to_success(tmp_path):
     root = tmp_path / "demos"
-    record.main(
+    plato_record.main(
         [
             "--world",
             "block2d",

@@ -19,9 +19,10 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
 from plato_lerobot import features as F
-from plato_lerobot.datasets import record
+from plato_lerobot.datasets import record, record_sources
 from plato_lerobot.datasets.lock import lock_path
 from plato_lerobot.datasets.writer import ImagelessEpisodeWriter, episode_writer
+from plato_lerobot.scripts import plato_record
 
 
 def load(root: Path, repo_id: str = "local/play") -> LeRobotDataset:
@@ -36,7 +37,7 @@ def episode_arrays(dataset: LeRobotDataset, key: str) -> list[np.ndarray]:
 
 def test_scripted_recording_is_a_loadable_lerobot_dataset(tmp_path, capsys):
     root = tmp_path / "play"
-    record.main(
+    plato_record.main(
         ["--world", "block2d", "--episodes", "3", "--root", str(root), "--repo-id", "local/play", "--seed", "0"]
     )
     summary = capsys.readouterr().out
@@ -75,7 +76,7 @@ def test_scripted_recording_is_a_loadable_lerobot_dataset(tmp_path, capsys):
 
 def test_lerobot_reads_the_metadata_with_its_own_cli(tmp_path):
     root = tmp_path / "play"
-    record.main(["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play"])
+    plato_record.main(["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play"])
     result = subprocess.run(
         [
             Path(sys.executable).parent / "lerobot-edit-dataset",
@@ -97,8 +98,8 @@ def test_lerobot_reads_the_metadata_with_its_own_cli(tmp_path):
 def test_recording_is_deterministic_and_workers_merge_with_lerobot_aggregation(tmp_path):
     serial, parallel = tmp_path / "serial", tmp_path / "parallel"
     args = ["--world", "block2d", "--episodes", "4", "--repo-id", "local/play", "--seed", "7"]
-    record.main([*args, "--root", str(serial)])
-    record.main([*args, "--root", str(parallel), "--workers", "2"])
+    plato_record.main([*args, "--root", str(serial)])
+    plato_record.main([*args, "--root", str(parallel), "--workers", "2"])
     a, b = load(serial), load(parallel)
     assert a.meta.total_episodes == b.meta.total_episodes == 4
     # Workers record episodes 0,2 and 1,3; the merge keeps them as a set of identical episodes.
@@ -112,7 +113,7 @@ def test_interrupted_recording_keeps_finished_episodes_and_resumes(tmp_path):
     command = [
         sys.executable,
         "-m",
-        "plato_lerobot.datasets.record",
+        "plato_lerobot.scripts.plato_record",
         "--world",
         "block2d",
         "--episodes",
@@ -137,15 +138,19 @@ def test_interrupted_recording_keeps_finished_episodes_and_resumes(tmp_path):
     assert len(dataset) == dataset.meta.total_frames and dataset[len(dataset) - 1][F.OBS_STATE].shape == (5,)
 
     with pytest.raises(SystemExit, match="^plato-record: error: .*already holds a dataset. Pass --resume"):
-        record.main(["--world", "block2d", "--episodes", str(kept + 2), "--root", str(root), "--repo-id", "local/play"])
-    record.main(
+        plato_record.main(
+            ["--world", "block2d", "--episodes", str(kept + 2), "--root", str(root), "--repo-id", "local/play"]
+        )
+    plato_record.main(
         ["--world", "block2d", "--episodes", str(kept + 2), "--root", str(root), "--repo-id", "local/play", "--resume"]
     )
     resumed = load(root)
     assert resumed.meta.total_episodes == kept + 2
     # The resumed episodes are those an uninterrupted run would have recorded (episode i plays seed i).
     fresh = tmp_path / "fresh"
-    record.main(["--world", "block2d", "--episodes", str(kept + 2), "--root", str(fresh), "--repo-id", "local/play"])
+    plato_record.main(
+        ["--world", "block2d", "--episodes", str(kept + 2), "--root", str(fresh), "--repo-id", "local/play"]
+    )
     for x, y in zip(
         episode_arrays(resumed, F.OBS_ENV_STATE), episode_arrays(load(fresh), F.OBS_ENV_STATE), strict=True
     ):
@@ -165,7 +170,7 @@ def test_ctrl_c_during_parallel_recording_merges_finished_episodes_and_resume_fi
     command = [
         sys.executable,
         "-m",
-        "plato_lerobot.datasets.record",
+        "plato_lerobot.scripts.plato_record",
         "--world",
         "block2d",
         "--episodes",
@@ -200,7 +205,7 @@ def test_ctrl_c_during_parallel_recording_merges_finished_episodes_and_resume_fi
     assert load(root).meta.total_episodes == len(ids) == len(set(ids)) >= 2
     assert not (tmp_path / "play.shards").exists()
     total = max(ids) + 2  # the workers took every other id, so the interrupted set has gaps below its max
-    record.main(
+    plato_record.main(
         [
             "--world",
             "block2d",
@@ -223,7 +228,7 @@ def start_recording(root: Path, *extra: str, **popen) -> subprocess.Popen:
     command = [
         sys.executable,
         "-m",
-        "plato_lerobot.datasets.record",
+        "plato_lerobot.scripts.plato_record",
         "--world",
         "block2d",
         "--root",
@@ -277,7 +282,7 @@ def assert_complete(root: Path, total: int, tmp_path: Path) -> None:
     assert len(dataset) == dataset.meta.total_frames == len(dataset.hf_dataset)
     assert [int(dataset[i]["index"]) for i in (0, len(dataset) - 1)] == [0, len(dataset) - 1]
     fresh = tmp_path / "fresh"
-    record.main(["--world", "block2d", "--episodes", str(total), "--root", str(fresh), "--repo-id", "local/play"])
+    plato_record.main(["--world", "block2d", "--episodes", str(total), "--root", str(fresh), "--repo-id", "local/play"])
     reference = load(fresh)
     expected = episode_arrays(reference, F.OBS_ENV_STATE)
     for episode_id, x in zip(ids, episode_arrays(dataset, F.OBS_ENV_STATE), strict=True):
@@ -299,7 +304,7 @@ def test_sigterm_stops_like_ctrl_c_and_resume_completes(tmp_path):
     assert "Interrupted by SIGTERM" in output and "--resume" in output
     kept = load(root).meta.total_episodes
     assert kept >= 1
-    record.main(
+    plato_record.main(
         ["--world", "block2d", "--episodes", str(kept + 2), "--root", str(root), "--repo-id", "local/play", "--resume"]
     )
     assert_complete(root, kept + 2, tmp_path)
@@ -317,7 +322,7 @@ def test_sigkill_loses_only_the_unclosed_episodes_and_resume_repairs_the_tail(tm
     closed = sum(pq_rows(data_file(root, i)) for i in (0, 1))
 
     total = counted + 2
-    record.main(
+    plato_record.main(
         ["--world", "block2d", "--episodes", str(total), "--root", str(root), "--repo-id", "local/play", "--resume"]
     )
     output = capsys.readouterr().out
@@ -335,7 +340,7 @@ def test_repair_trims_data_rows_whose_episode_metadata_was_lost(tmp_path):
     from plato_lerobot.datasets.repair import repair_tail
 
     root = tmp_path / "play"
-    record.main(["--world", "block2d", "--episodes", "4", "--root", str(root), "--repo-id", "local/play"])
+    plato_record.main(["--world", "block2d", "--episodes", "4", "--root", str(root), "--repo-id", "local/play"])
     episodes_file = root / "meta" / "episodes" / "chunk-000" / "file-000.parquet"
     rows = pq.read_table(episodes_file)
     pq.write_table(rows.slice(0, 2), episodes_file)  # the rows of episodes 2 and 3 never reached the disk
@@ -406,7 +411,7 @@ def test_workers_stop_when_their_parent_is_killed_and_resume_merges_their_shards
     assert len(ids) >= 2 and not root.exists()  # the parent died before merging
 
     total = max(ids) + 2
-    record.main(
+    plato_record.main(
         ["--world", "block2d", "--episodes", str(total), "--root", str(root), "--repo-id", "local/play", "--resume"]
     )
     assert "Merged the finished episodes of 2 leftover shard(s)" in capsys.readouterr().out
@@ -441,7 +446,9 @@ def test_episode_ids_survive_lerobots_merge_and_resume_records_only_the_missing_
     merge_datasets([load(tmp_path / "a"), load(tmp_path / "b")], output_repo_id="local/play", output_dir=merged)
     assert not (merged / record.EPISODE_IDS_FILE).exists()
     assert record.recorded_episode_ids(merged) == [0, 1, 3, 2]
-    record.main(["--world", "block2d", "--episodes", "6", "--root", str(merged), "--repo-id", "local/play", "--resume"])
+    plato_record.main(
+        ["--world", "block2d", "--episodes", "6", "--root", str(merged), "--repo-id", "local/play", "--resume"]
+    )
     assert record.recorded_episode_ids(merged) == [0, 1, 3, 2, 4, 5]
     assert load(merged).meta.total_episodes == 6
 
@@ -449,7 +456,7 @@ def test_episode_ids_survive_lerobots_merge_and_resume_records_only_the_missing_
 def resume_refusal(root: Path, *extra: str) -> str:
     before = json.loads((root / "meta" / "info.json").read_text())["total_episodes"]
     with pytest.raises(SystemExit, match="^plato-record: error: ") as error:
-        record.main(
+        plato_record.main(
             [
                 "--world",
                 "block2d",
@@ -472,7 +479,7 @@ def test_resume_after_lerobots_delete_is_refused_instead_of_recording_seeds_agai
     from lerobot.datasets.dataset_tools import delete_episodes
 
     root, edited = tmp_path / "play", tmp_path / "edited"
-    record.main(["--world", "block2d", "--episodes", "4", "--root", str(root), "--repo-id", "local/play"])
+    plato_record.main(["--world", "block2d", "--episodes", "4", "--root", str(root), "--repo-id", "local/play"])
     delete_episodes(load(root), [1], output_dir=edited, repo_id="local/play")
     assert "no plato episode ids" in resume_refusal(edited) and "merge" in resume_refusal(edited)
 
@@ -482,12 +489,12 @@ def test_resume_after_lerobots_delete_is_refused_instead_of_recording_seeds_agai
 
 def test_resume_with_another_seed_is_refused(tmp_path):
     root = tmp_path / "play"
-    record.main(
+    plato_record.main(
         ["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play", "--seed", "5"]
     )
     message = resume_refusal(root, "--seed", "6")
     assert "recorded with --seed 5" in message and "Rerun with --seed 5" in message
-    record.main(
+    plato_record.main(
         [
             "--world",
             "block2d",
@@ -507,11 +514,11 @@ def test_resume_with_another_seed_is_refused(tmp_path):
 
 def record_with(saver_of, root: Path, episodes: int) -> None:
     """Record scripted Block2D episodes, saving each with ``saver_of(dataset)``."""
-    env = record.make_world("block2d")
+    env = record_sources.make_world("block2d")
     dataset = record.open_dataset("local/play", root, "block2d", env, video=False, resume=False)
     saver = saver_of(dataset)
     for episode in range(episodes):
-        player = record.make_player("scripted", "block2d", env, np.random.default_rng([0, episode]))
+        player = record_sources.make_player("scripted", "block2d", env, np.random.default_rng([0, episode]))
         record.record_episode(env, player, dataset, episode, video=False, max_steps=2000)
         saver.save_episode()
     saver.finalize()
@@ -550,11 +557,11 @@ def test_fast_writer_starts_new_data_files_as_lerobot_does(tmp_path):
     """Size-capped data files, and a fresh file when a recording resumes; LeRobot reads all of it."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    env = record.make_world("block2d")
+    env = record_sources.make_world("block2d")
     rng = np.random.default_rng(0)
     create = {
         "fps": F.FPS,
-        "features": record.dataset_features(env, video=False),
+        "features": record_sources.dataset_features(env, video=False),
         "robot_type": "block2d",
         "use_videos": False,
         "data_files_size_in_mb": 1,
@@ -610,7 +617,7 @@ def test_fast_writer_refuses_camera_datasets(tmp_path):
 
 def test_keyboard_recording_headless(tmp_path):
     root = tmp_path / "human"
-    record.main(
+    plato_record.main(
         [
             "--world",
             "block2d",
@@ -632,18 +639,20 @@ def test_keyboard_recording_headless(tmp_path):
 
 def test_bad_arguments_get_clear_errors(tmp_path, monkeypatch):
     with pytest.raises(SystemExit):
-        record.parse_args(["--world", "block9d", "--root", str(tmp_path), "--repo-id", "local/x"])
+        plato_record.parse_args(["--world", "block9d", "--root", str(tmp_path), "--repo-id", "local/x"])
     (tmp_path / "junk").mkdir()
     (tmp_path / "junk" / "notes.txt").write_text("mine")
     with pytest.raises(SystemExit, match="not a LeRobotDataset"):
-        record.main(["--world", "block2d", "--episodes", "1", "--root", str(tmp_path / "junk"), "--repo-id", "local/x"])
+        plato_record.main(
+            ["--world", "block2d", "--episodes", "1", "--root", str(tmp_path / "junk"), "--repo-id", "local/x"]
+        )
     assert (tmp_path / "junk" / "notes.txt").read_text() == "mine"
     # The command itself: one line naming the cause and the fix, no traceback.
     result = subprocess.run(
         [
             sys.executable,
             "-m",
-            "plato_lerobot.datasets.record",
+            "plato_lerobot.scripts.plato_record",
             "--world",
             "block2d",
             "--episodes",
@@ -668,7 +677,7 @@ def test_push_to_hub_without_token_fails_before_recording(tmp_path, monkeypatch)
     monkeypatch.delenv("HF_TOKEN", raising=False)
     root = tmp_path / "play"
     with pytest.raises(SystemExit, match="^plato-record: error: .*hf auth login"):
-        record.main(
+        plato_record.main(
             ["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "me/play", "--push-to-hub"]
         )
     assert not root.exists(), "nothing should be recorded when the push cannot happen"
@@ -716,7 +725,7 @@ def test_push_to_hub_goes_through_lerobots_push(tmp_path, monkeypatch):
             [
                 sys.executable,
                 "-m",
-                "plato_lerobot.datasets.record",
+                "plato_lerobot.scripts.plato_record",
                 "--world",
                 "block2d",
                 "--episodes",
@@ -748,7 +757,7 @@ def test_push_to_hub_goes_through_lerobots_push(tmp_path, monkeypatch):
 def test_video_recording_stores_rendered_frames(tmp_path, world, steps):
     """``--video`` sizes its feature from ``render()`` before the first reset; that used to fail."""
     root = tmp_path / "video"
-    record.main(
+    plato_record.main(
         [
             "--world",
             world,
@@ -764,11 +773,11 @@ def test_video_recording_stores_rendered_frames(tmp_path, world, steps):
         ]
     )
     dataset = load(root, "local/video")
-    size = record.VIDEO_SIZE
-    assert dataset.meta.video_keys == [record.VIDEO_KEY]
-    assert tuple(dataset.meta.features[record.VIDEO_KEY]["shape"]) == (size, size, 3)
+    size = record_sources.VIDEO_SIZE
+    assert dataset.meta.video_keys == [record_sources.VIDEO_KEY]
+    assert tuple(dataset.meta.features[record_sources.VIDEO_KEY]["shape"]) == (size, size, 3)
     assert dataset.meta.total_frames == steps and list(root.glob("videos/**/*.mp4"))
-    frame = dataset[steps // 2][record.VIDEO_KEY]
+    frame = dataset[steps // 2][record_sources.VIDEO_KEY]
     assert frame.shape == (3, size, size) and frame.std() > 0.02, "a rendered scene, not a blank frame"
 
 
@@ -779,7 +788,7 @@ def test_video_recording_stores_rendered_frames(tmp_path, world, steps):
 def test_a_budget_of_nothing_is_refused_before_anything_is_created(tmp_path, capsys, budget):
     root = tmp_path / "play"
     with pytest.raises(SystemExit) as error:
-        record.main(["--world", "block2d", *budget, "--root", str(root), "--repo-id", "local/play"])
+        plato_record.main(["--world", "block2d", *budget, "--root", str(root), "--repo-id", "local/play"])
     assert error.value.code == 2
     message = capsys.readouterr().err
     assert budget[-2] in message and "OfflineMode" not in message
@@ -789,7 +798,7 @@ def test_a_budget_of_nothing_is_refused_before_anything_is_created(tmp_path, cap
 def test_an_existing_empty_root_is_recorded_into(tmp_path):
     root = tmp_path / "play"
     root.mkdir()  # "choose an empty or new --root" says the refusal of a non-empty one
-    record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "local/play"])
+    plato_record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "local/play"])
     assert load(root).meta.total_episodes == 1
 
 
@@ -799,7 +808,7 @@ def test_ctrl_c_before_the_first_episode_leaves_no_empty_dataset(tmp_path):
     command = [
         sys.executable,
         "-m",
-        "plato_lerobot.datasets.record",
+        "plato_lerobot.scripts.plato_record",
         "--world",
         "block2d",
         "--source",
@@ -831,7 +840,7 @@ def test_a_second_writer_is_refused_while_a_recording_runs_and_loses_nothing(tmp
     process = start_recording(root, "--episodes", "12", "--close-every", "1")
     wait_for(data_file(root, 0), process)
     with pytest.raises(SystemExit, match=rf"^plato-record: error: .*PID {process.pid}\b.*Ctrl-C keeps") as refused:
-        record.main(
+        plato_record.main(
             ["--world", "block2d", "--episodes", "12", "--root", str(root), "--repo-id", "local/play", "--resume"]
         )
     assert str(root) in str(refused.value)
@@ -843,9 +852,11 @@ def test_a_second_writer_is_refused_while_a_recording_runs_and_loses_nothing(tmp
 
 def test_a_stale_lock_file_from_a_killed_writer_does_not_block_resume(tmp_path):
     root = tmp_path / "play"
-    record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "local/play"])
+    plato_record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "local/play"])
     lock_path(root).write_text("999999\n")  # what a SIGKILL leaves: the file, but no holder of the flock
-    record.main(["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play", "--resume"])
+    plato_record.main(
+        ["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play", "--resume"]
+    )
     assert record.recorded_episode_ids(root) == [0, 1]
 
 
@@ -858,10 +869,10 @@ def test_a_stale_lock_file_from_a_killed_writer_does_not_block_resume(tmp_path):
 )
 def test_resume_with_other_recording_settings_is_refused(tmp_path, other, flag):
     root = tmp_path / "play"
-    record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "local/play"])
+    plato_record.main(["--world", "block2d", "--episodes", "1", "--root", str(root), "--repo-id", "local/play"])
     assert json.loads((root / "meta" / "plato_recording.json").read_text())["action_labels"] == "phase"
     with pytest.raises(SystemExit, match="other settings") as refused:
-        record.main(
+        plato_record.main(
             [
                 "--world",
                 "block2d",
@@ -881,7 +892,7 @@ def test_resume_with_other_recording_settings_is_refused(tmp_path, other, flag):
 
 def test_workers_keep_the_recording_settings_through_the_merge(tmp_path):
     root = tmp_path / "play"
-    record.main(
+    plato_record.main(
         ["--world", "block2d", "--episodes", "2", "--workers", "2", "--root", str(root), "--repo-id", "local/play"]
     )
     assert json.loads((root / "meta" / "plato_recording.json").read_text()) == {
@@ -898,17 +909,17 @@ def test_workers_keep_the_recording_settings_through_the_merge(tmp_path):
 def test_repo_ids_follow_the_hubs_rules(tmp_path, repo_id, capsys):
     """``../escape`` was accepted: LeRobot keeps a dataset at HF_LEROBOT_HOME/<repo id>, outside it then."""
     with pytest.raises(SystemExit):
-        record.parse_args(["--world", "block2d", "--root", str(tmp_path / "r"), "--repo-id", repo_id])
+        plato_record.parse_args(["--world", "block2d", "--root", str(tmp_path / "r"), "--repo-id", repo_id])
     assert "is not a Hub repo id: use namespace/name" in capsys.readouterr().err
 
 
 def test_infinite_hours_and_too_many_workers(tmp_path, capsys):
     with pytest.raises(SystemExit):
-        record.parse_args(
+        plato_record.parse_args(
             ["--world", "block2d", "--root", str(tmp_path / "r"), "--repo-id", "local/r", "--hours", "inf"]
         )
     assert "--hours must be a finite number" in capsys.readouterr().err
-    args = record.parse_args(
+    args = plato_record.parse_args(
         [
             "--world",
             "block2d",
@@ -935,7 +946,7 @@ def test_a_full_disk_names_resume_and_keeps_the_closed_episodes(tmp_path):
         [
             sys.executable,
             "-m",
-            "plato_lerobot.datasets.record",
+            "plato_lerobot.scripts.plato_record",
             "--world",
             "block2d",
             "--root",
@@ -953,6 +964,8 @@ def test_a_full_disk_names_resume_and_keeps_the_closed_episodes(tmp_path):
     last = done.stderr.strip().splitlines()[-1]
     assert last.startswith("plato-record: ") and "File too large" in last and "--resume" in last, done.stderr[-3000:]
     assert "--close-every 1 s" in last
-    record.main(["--world", "block2d", "--root", str(root), "--repo-id", "local/play", "--episodes", "3", "--resume"])
+    plato_record.main(
+        ["--world", "block2d", "--root", str(root), "--repo-id", "local/play", "--episodes", "3", "--resume"]
+    )
     ids = record.recorded_episode_ids(root)
     assert len(ids) >= 3 and sorted(ids) == list(range(len(ids))) and load(root).meta.total_episodes == len(ids)

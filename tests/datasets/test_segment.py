@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from lerobot.datasets import LeRobotDataset, recompute_stats, split_dataset
 
-from plato_lerobot.datasets import segment as seg
+from plato_lerobot.datasets import segment as seg, segment_io, segment_report
 from plato_lerobot.datasets.lock import writer_lock
 from plato_lerobot.features import (
     ACTION,
@@ -35,8 +35,10 @@ from plato_lerobot.features import (
     PRE_START,
     SEGMENTATION_COLUMNS,
     scalar_feature,
+    segmentation_features,
     vector_feature,
 )
+from plato_lerobot.scripts import plato_segment
 
 PARAMS = seg.SegmentationParams()
 ENV_NAMES = ["x", "y", "vx", "vy", "angle", "angular_velocity", "width", "height"]
@@ -330,7 +332,7 @@ def run_cli(*args) -> str:
     """``plato-segment ARGS`` in-process; returns what it printed."""
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        seg.main([str(arg) for arg in args])
+        plato_segment.main([str(arg) for arg in args])
     return out.getvalue()
 
 
@@ -354,7 +356,7 @@ def test_end_to_end_columns_match_the_core(segmented):
     out = LeRobotDataset("local/raw_segmented", root=segmented["out"])
     raw = LeRobotDataset("local/raw", root=segmented["raw"])
     assert tree_digest(segmented["raw"]) == segmented["before"]  # the input is never modified
-    for key, info in seg.segmentation_features().items():
+    for key, info in segmentation_features().items():
         assert out.meta.features[key]["dtype"] == info["dtype"]
     assert out.meta.features[OBS_GOAL]["names"] == ENV_NAMES
 
@@ -362,12 +364,14 @@ def test_end_to_end_columns_match_the_core(segmented):
     expected = seg.segment(segmented["contact"], offsets, PARAMS, np.random.default_rng(3))
     assert len(expected.interactions) == 5  # the over-long run of episode 1 is dropped
     for key in SEGMENTATION_COLUMNS:
-        np.testing.assert_array_equal(seg.arrow_column(out, key), expected.columns[key], err_msg=key)
-    env_state = seg.arrow_column(raw, OBS_ENV_STATE)
-    np.testing.assert_array_equal(seg.arrow_column(out, OBS_GOAL), env_state[expected.goal_index])
+        np.testing.assert_array_equal(segment_io.arrow_column(out, key), expected.columns[key], err_msg=key)
+    env_state = segment_io.arrow_column(raw, OBS_ENV_STATE)
+    np.testing.assert_array_equal(segment_io.arrow_column(out, OBS_GOAL), env_state[expected.goal_index])
     for key in raw.meta.features:  # every input column survives unchanged
         if key in raw.hf_dataset.column_names:
-            np.testing.assert_array_equal(seg.arrow_column(out, key), seg.arrow_column(raw, key), err_msg=key)
+            np.testing.assert_array_equal(
+                segment_io.arrow_column(out, key), segment_io.arrow_column(raw, key), err_msg=key
+            )
 
     item = out[70]  # episode 1, frame 10: inside its first interaction
     assert item[PHASE].item() == PHASE_INTERACTION and item[INTERACTION_INDEX].item() == 2
@@ -380,7 +384,7 @@ def test_end_to_end_stats_cover_every_column(segmented, tmp_path):
     stats = json.loads((segmented["out"] / "meta" / "stats.json").read_text())
     out = LeRobotDataset("local/raw_segmented", root=segmented["out"])
     for key in (*SEGMENTATION_COLUMNS, OBS_GOAL):
-        values = seg.arrow_column(out, key).astype(np.float64).reshape(260, -1)
+        values = segment_io.arrow_column(out, key).astype(np.float64).reshape(260, -1)
         np.testing.assert_allclose(stats[key]["min"], values.min(0), err_msg=key)
         np.testing.assert_allclose(stats[key]["max"], values.max(0), err_msg=key)
         np.testing.assert_allclose(stats[key]["mean"], values.mean(0), rtol=1e-6, err_msg=key)
@@ -397,7 +401,7 @@ def test_end_to_end_stats_cover_every_column(segmented, tmp_path):
 
     # The per-episode stats in meta/episodes let LeRobot's split rebuild stats for the new columns.
     part = split_dataset(out, {"tail": [1, 2]}, output_dir=tmp_path / "split")["tail"]
-    phase = seg.arrow_column(out, PHASE)[60:]
+    phase = segment_io.arrow_column(out, PHASE)[60:]
     assert part.meta.stats[PHASE]["count"].tolist() == [200]
     np.testing.assert_allclose(part.meta.stats[PHASE]["mean"], [phase.mean()])
 
@@ -414,7 +418,7 @@ def test_end_to_end_summary_and_plot(segmented):
 def test_summary_text():
     contact, offsets = random_play(np.random.default_rng(0))
     result = seg.segment(contact, offsets, PARAMS, np.random.default_rng(0))
-    text = seg.summary(result, offsets, PARAMS, n_false=2)
+    text = segment_report.summary(result, offsets, PARAMS, n_false=2)
     for fact in ("interactions per episode", "frames in interaction", "length histogram", "2 of them injected"):
         assert fact in text
 
@@ -426,9 +430,11 @@ def test_resegmenting_replaces_the_columns(segmented, tmp_path):
     )  # fmt: skip
     assert "(2 of them injected false contacts)" in printed
     again = LeRobotDataset("local/raw_segmented_segmented", root=tmp_path / "again")
-    index = seg.arrow_column(again, INTERACTION_INDEX)
+    index = segment_io.arrow_column(again, INTERACTION_INDEX)
     assert index.max() + 1 == 8  # 6 real (the long run is kept at 100) + 2 false: 25 %
-    np.testing.assert_array_equal(seg.arrow_column(again, CONTACT), segmented["contact"])  # recorded contact kept
+    np.testing.assert_array_equal(
+        segment_io.arrow_column(again, CONTACT), segmented["contact"]
+    )  # recorded contact kept
 
 
 def test_missing_contact_names_the_flag_and_from_motion_needs_a_world(tmp_path, capsys):
@@ -446,8 +452,8 @@ def test_missing_contact_names_the_flag_and_from_motion_needs_a_world(tmp_path, 
 def test_from_motion_agrees_with_contact_on_recorded_play(block2d_play, tmp_path):
     """Recorded Block2D play segmented without its contact column finds the same interaction frames."""
     run_cli("--input", block2d_play["raw"], "--output", tmp_path / "tracked", "--from-motion")
-    tracked = seg.arrow_column(LeRobotDataset("local/raw_segmented", root=tmp_path / "tracked"), PHASE) == 1
-    contact = seg.arrow_column(LeRobotDataset("local/segmented", root=block2d_play["segmented"]), PHASE) == 1
+    tracked = segment_io.arrow_column(LeRobotDataset("local/raw_segmented", root=tmp_path / "tracked"), PHASE) == 1
+    contact = segment_io.arrow_column(LeRobotDataset("local/segmented", root=block2d_play["segmented"]), PHASE) == 1
     assert (tracked & contact).sum() / (tracked | contact).sum() > 0.8
     with pytest.raises(SystemExit):  # an existing output is only replaced on request
         run_cli("--input", block2d_play["raw"], "--output", tmp_path / "tracked", "--from-motion")
@@ -457,13 +463,15 @@ def test_tracker_noise_lands_on_the_object_position_only(block2d_play, tmp_path)
     run_cli("--input", block2d_play["raw"], "--output", tmp_path / "noisy", "--object-noise-std", "5")
     raw = LeRobotDataset("local/raw", root=block2d_play["raw"])
     noisy = LeRobotDataset("local/raw_segmented", root=tmp_path / "noisy")
-    error = seg.arrow_column(noisy, OBS_ENV_STATE) - seg.arrow_column(raw, OBS_ENV_STATE)
+    error = segment_io.arrow_column(noisy, OBS_ENV_STATE) - segment_io.arrow_column(raw, OBS_ENV_STATE)
     np.testing.assert_allclose(error[:, :2].std(axis=0), 5.0, rtol=0.1)  # x, y
     assert np.all(error[:, 2:] == 0)  # velocities, angle and size as recorded
-    np.testing.assert_array_equal(seg.arrow_column(noisy, CONTACT), seg.arrow_column(raw, CONTACT))
-    state = seg.arrow_column(noisy, OBS_ENV_STATE)
+    np.testing.assert_array_equal(segment_io.arrow_column(noisy, CONTACT), segment_io.arrow_column(raw, CONTACT))
+    state = segment_io.arrow_column(noisy, OBS_ENV_STATE)
     np.testing.assert_allclose(noisy.meta.stats[OBS_ENV_STATE]["mean"], state.mean(axis=0), rtol=1e-4, atol=1e-4)
-    assert {tuple(goal) for goal in seg.arrow_column(noisy, OBS_GOAL)} <= {tuple(row) for row in state}  # goals seen
+    assert {tuple(goal) for goal in segment_io.arrow_column(noisy, OBS_GOAL)} <= {
+        tuple(row) for row in state
+    }  # goals seen
 
 
 def test_no_interaction_is_a_clear_error(tmp_path, capsys):

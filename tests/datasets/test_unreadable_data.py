@@ -17,9 +17,9 @@ from lerobot.datasets import LeRobotDatasetMetadata
 from lerobot.policies.factory import make_policy
 
 import lerobot_policy_plato  # noqa: F401  (registers the policy types)
-from plato_lerobot.datasets import record, segment as seg
 from plato_lerobot.datasets.integrity import UnreadableDataError, unreadable_files
 from plato_lerobot.policies.common.sampler import PlayFrames
+from plato_lerobot.scripts import plato_record, plato_segment
 
 DATA_FILE = "data/chunk-000/file-000.parquet"
 EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
@@ -41,8 +41,10 @@ RECORD_ARGS = [
 def play(tmp_path_factory) -> dict[str, Path]:
     """A real two-episode Block2D recording and its segmented copy (both intact)."""
     root = tmp_path_factory.mktemp("unreadable")
-    record.main([*RECORD_ARGS, "--root", str(root / "raw")])
-    seg.main(["--input", str(root / "raw"), "--input-repo-id", "local/raw", "--output", str(root / "segmented")])
+    plato_record.main([*RECORD_ARGS, "--root", str(root / "raw")])
+    plato_segment.main(
+        ["--input", str(root / "raw"), "--input-repo-id", "local/raw", "--output", str(root / "segmented")]
+    )
     return {"raw": root / "raw", "segmented": root / "segmented"}
 
 
@@ -57,7 +59,7 @@ def damaged_copy(source: Path, target: Path, name: str = DATA_FILE) -> Path:
 def segment_error(capsys, *args) -> str:
     """Run plato-segment in-process, expect its usage-error exit (2), return the error line."""
     with pytest.raises(SystemExit) as exit_:
-        seg.main([str(arg) for arg in args])
+        plato_segment.main([str(arg) for arg in args])
     assert exit_.value.code == 2
     err = capsys.readouterr().err
     lines = [line for line in err.splitlines() if line.startswith("plato-segment: error:")]
@@ -84,7 +86,7 @@ def test_the_command_exits_non_zero_with_one_line(play, tmp_path):
         [
             sys.executable,
             "-m",
-            "plato_lerobot.datasets.segment",
+            "plato_lerobot.scripts.plato_segment",
             "--input",
             str(raw),
             "--output",
@@ -104,9 +106,9 @@ def test_the_fix_it_names_works_for_a_killed_recording(play, tmp_path, capsys):
     """``plato-record --resume`` (the same command) repairs the tail; plato-segment then runs."""
     raw = damaged_copy(play["raw"], tmp_path / "raw")
     segment_error(capsys, "--input", raw, "--output", tmp_path / "out")
-    record.main([*RECORD_ARGS, "--root", str(raw), "--resume"])
+    plato_record.main([*RECORD_ARGS, "--root", str(raw), "--resume"])
     assert unreadable_files(raw) == []
-    seg.main(["--input", str(raw), "--output", str(tmp_path / "out")])
+    plato_segment.main(["--input", str(raw), "--output", str(tmp_path / "out")])
     assert LeRobotDatasetMetadata("local/raw_segmented", root=tmp_path / "out").total_episodes == 2
 
 

@@ -14,7 +14,7 @@ import sys
 
 import pytest
 
-from plato_lerobot.play.keyboard import NoDisplayError, require_display
+from plato_lerobot.play.keyboard_player import NoDisplayError, require_display
 
 DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER")
 
@@ -61,7 +61,7 @@ def test_plato_record_keyboard_without_display_fails_before_creating_the_dataset
         "--repo-id",
         "local/h",
     ]
-    done = run_python(f"from plato_lerobot.datasets.record import main; main({args!r})", without_display())
+    done = run_python(f"from plato_lerobot.scripts.plato_record import main; main({args!r})", without_display())
     assert done.returncode != 0 and "no display" in done.stderr, done.stderr[-3000:]
     assert not root.exists()
 
@@ -69,7 +69,7 @@ def test_plato_record_keyboard_without_display_fails_before_creating_the_dataset
 def test_a_stale_display_that_sdl_cannot_open_is_refused():
     """DISPLAY set (ssh without X forwarding) but no X server: SDL falls back to 'offscreen'."""
     done = run_python(
-        "from plato_lerobot.play.keyboard import main; main(['--world', 'block2d', '--max-steps', '3'])",
+        "from plato_lerobot.scripts.plato_teleop import main; main(['--world', 'block2d', '--max-steps', '3'])",
         without_display(DISPLAY=":99"),
     )
     assert done.returncode != 0 and "no display" in done.stderr, done.stderr[-3000:]

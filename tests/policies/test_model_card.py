@@ -22,8 +22,9 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.policies.factory import get_policy_class, make_policy, make_pre_post_processors
 
 import lerobot_policy_plato  # noqa: F401  (registers the policy and env types)
-from plato_lerobot.datasets import cards, record, segment as seg
+from plato_lerobot.datasets import cards
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.scripts import plato_record, plato_segment
 from plato_lerobot.worlds.block2d.env import Block2DEnv
 from plato_lerobot.worlds.lerobot_envs import env_config_class
 
@@ -60,7 +61,7 @@ class UploadOnlyHub:
 def trained(tmp_path_factory):
     """A real Block2D recording, segmented, and a PLATO policy built on it as lerobot-train builds it."""
     root = tmp_path_factory.mktemp("model_card")
-    record.main(
+    plato_record.main(
         [
             "--world",
             "block2d",
@@ -76,7 +77,7 @@ def trained(tmp_path_factory):
             "0",
         ]
     )
-    seg.main(["--input", str(root / "raw"), "--output", str(root / "segmented"), "--output-repo-id", DATASET])
+    plato_segment.main(["--input", str(root / "raw"), "--output", str(root / "segmented"), "--output-repo-id", DATASET])
     meta = LeRobotDatasetMetadata(DATASET, root=root / "segmented")
     config = PreTrainedConfig.get_choice_class("plato")(device="cpu", push_to_hub=True, repo_id=POLICY_REPO)
     cfg = TrainPipelineConfig(

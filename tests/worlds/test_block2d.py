@@ -313,7 +313,8 @@ def test_lerobot_env_factory_and_one_rollout_step():
 def test_keyboard_play_headless():
     import pygame
 
-    from plato_lerobot.play.keyboard import KeyboardPlay, main
+    from plato_lerobot.scripts.plato_teleop import main
+    from plato_lerobot.worlds.block2d.keyboard import KeyboardPlay
 
     env = Block2DEnv()
     player = KeyboardPlay(env)

@@ -14,6 +14,7 @@ from gymnasium.utils.env_checker import check_env
 import plato_lerobot  # noqa: F401  (registers the gym ids and LeRobot env types)
 from plato_lerobot import features as F
 from plato_lerobot.play.demonstrator import ScriptedPlay
+from plato_lerobot.scripts import plato_record
 from plato_lerobot.worlds.block3d_flat.env import Block3DFlatEnv
 from plato_lerobot.worlds.block3d_platforms.env import Block3DPlatformsEnv
 from plato_lerobot.worlds.panda import tabletop as base
@@ -294,7 +295,7 @@ def test_lerobot_env_factory_and_one_rollout_step():
 
 
 def test_record_by_world_name(tmp_path):
-    from plato_lerobot.datasets.record import main
+    from plato_lerobot.scripts.plato_record import main
 
     main(
         [
@@ -320,7 +321,7 @@ def test_record_by_world_name(tmp_path):
 def test_keyboard_play_3d_headless():
     import pygame
 
-    from plato_lerobot.play.keyboard import main
+    from plato_lerobot.scripts.plato_teleop import main
     from plato_lerobot.worlds.panda.keyboard import KeyboardPlay3D
 
     env = Block3DFlatEnv(render_size=32)
@@ -346,9 +347,7 @@ def test_keyboard_play_3d_headless():
 def test_keyboard_recording_3d_headless(tmp_path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from plato_lerobot.datasets import record
-
-    record.main(
+    plato_record.main(
         [
             "--world",
             "block3d_flat",

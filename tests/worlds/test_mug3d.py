@@ -220,7 +220,7 @@ def test_lerobot_env_type_takes_one_task_a_list_or_all():
 def test_record_and_keyboard_by_world_name(tmp_path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from plato_lerobot.datasets.record import main
+    from plato_lerobot.scripts.plato_record import main
 
     main(
         [
@@ -259,7 +259,7 @@ def test_record_and_keyboard_by_world_name(tmp_path):
             ]
         )
 
-    from plato_lerobot.play.keyboard import main as teleop
+    from plato_lerobot.scripts.plato_teleop import main as teleop
 
     teleop(["--world", "mug3d_platforms", "--max-steps", "2"])  # the 3D keyboard player
 

@@ -242,8 +242,8 @@ def test_lerobot_env_type_takes_one_a_list_or_all():
 def test_record_and_keyboard_by_world_name(tmp_path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from plato_lerobot.datasets.record import main
     from plato_lerobot.play import keyboard
+    from plato_lerobot.scripts.plato_record import main
 
     main(
         [

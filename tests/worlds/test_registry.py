@@ -14,9 +14,10 @@ from lerobot.envs.configs import EnvConfig
 
 import plato_lerobot  # noqa: F401  (registers the gym ids and env types)
 from plato_lerobot import features as F
-from plato_lerobot.benchmark import cli as benchmark_cli, presets
-from plato_lerobot.datasets import record, segment
+from plato_lerobot.benchmark import presets
 from plato_lerobot.play.keyboard_player import KeyboardPlayer
+from plato_lerobot.play.primitive import PrimitiveLibrary
+from plato_lerobot.scripts import plato_benchmark as benchmark_cli, plato_record, plato_segment
 from plato_lerobot.worlds import add_world, registry
 from plato_lerobot.worlds.lerobot_envs import env_config_class
 
@@ -30,8 +31,7 @@ def test_entry_matches_its_world(name):
     assert tuple(env_class.ENVIRONMENT_STATE_NAMES) == spec.environment_state_names
     assert tuple(env_class.ACTION_NAMES) == spec.action_names
     assert gym.spec(spec.gym_id).entry_point == spec.entry_point
-    library = registry.primitive_library(name)
-    assert all(hasattr(library, attr) for attr in ("Scene", "feasible_choices", "make_primitive", "KINDS"))
+    assert isinstance(registry.primitive_library(name), PrimitiveLibrary)
     assert issubclass(registry.load(spec.keyboard_player), KeyboardPlayer)
     assert spec.dataset_card.is_file() and "{features}" in spec.dataset_card.read_text()
     assert spec.config("plato").is_file() and json.loads(spec.config("plato").read_text())["policy"]["type"] == "plato"
@@ -62,7 +62,9 @@ def test_segmentation_default_is_the_datasets_world():
         registry.max_interaction_length("block3d_flat") == registry.max_interaction_length("block3d_platforms") == 100
     )
     assert registry.max_interaction_length(None) == registry.max_interaction_length("unknown") == 80
-    assert segment.build_parser().parse_args(["--input", "x"]).max_interaction_length is None  # then the dataset's
+    assert (
+        plato_segment.build_parser().parse_args(["--input", "x"]).max_interaction_length is None
+    )  # then the dataset's
 
 
 def test_unknown_world_names_the_known_ones():
@@ -112,7 +114,7 @@ def toy_world(tmp_path, monkeypatch) -> registry.WorldSpec:
 def test_a_new_world_is_one_registry_entry(toy_world, tmp_path):
     """Record, segment, the LeRobot env type and the benchmark's listing all find the toy world from its entry."""
     raw, segmented = tmp_path / "raw", tmp_path / "segmented"
-    record.main(
+    plato_record.main(
         [
             "--world",
             "toy2d",
@@ -131,7 +133,7 @@ def test_a_new_world_is_one_registry_entry(toy_world, tmp_path):
     meta = LeRobotDatasetMetadata("local/toy", root=raw)
     assert meta.robot_type == "toy2d" and meta.total_episodes == 2
     assert meta.features[F.OBS_ENV_STATE]["names"] == list(toy_world.environment_state_names)
-    segment.main(["--input", str(raw), "--input-repo-id", "local/toy", "--output", str(segmented)])
+    plato_segment.main(["--input", str(raw), "--input-repo-id", "local/toy", "--output", str(segmented)])
     assert F.INTERACTION_INDEX in LeRobotDatasetMetadata("local/toy_segmented", root=segmented).features
 
     config = env_config_class("toy2d")(task="push_left")

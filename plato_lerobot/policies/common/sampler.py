@@ -109,7 +109,7 @@ def require_segmented(features: dict, root: Path | str, repo_id: str = "") -> No
     if missing:
         raise NotSegmentedError(
             f"dataset {repo_id or root} is not segmented (no columns {missing}): run "
-            f"`plato-segment --input {root} --output <new root>` (python -m plato_lerobot.datasets.segment) "
+            f"`plato-segment --input {root} --output <new root>` (python -m plato_lerobot.scripts.plato_segment) "
             "and train on its output."
         )
 

@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> None:
         oracle_check(args.oracle_episodes, args.seed)
         print()
 
-    from plato_lerobot.benchmark import cli
+    from plato_lerobot.scripts import plato_benchmark as cli
 
     bench_args = cli.build_parser().parse_args(
         ["--world", "block2d", "--preset", args.preset, "--output", str(args.output), *rest]

@@ -168,7 +168,7 @@ def detach(argv: list[str], output: Path) -> None:
     rest = [a for a in argv if a != "--background"]
     with open(log, "a") as handle:
         process = subprocess.Popen(
-            [sys.executable, "-m", "plato_lerobot.benchmark.cli", *rest],
+            [sys.executable, "-m", "plato_lerobot.scripts.plato_benchmark", *rest],
             stdout=handle,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,

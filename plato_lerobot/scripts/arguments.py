@@ -1,0 +1,15 @@
+"""Argument types the commands share: each turns a library check's ValueError into argparse's own error line."""
+
+from __future__ import annotations
+
+import argparse
+
+from plato_lerobot.datasets.hub import repo_id
+
+
+def hub_repo_id(text: str) -> str:
+    """``--repo-id`` and friends: a Hub repo id (``datasets/hub.py``'s rules), or the usage error naming them."""
+    try:
+        return repo_id(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None

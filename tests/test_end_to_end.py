@@ -7,6 +7,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import matplotlib.pyplot as plt
+
+from plato_lerobot.benchmark.pictures import first_episode_outcomes, rollout_strip
+
 from helpers import run
 
 
@@ -68,5 +72,11 @@ def test_record_segment_train_eval(tmp_path):
     assert info["overall"]["n_episodes"] == 2 and 0.0 <= info["overall"]["pc_success"] <= 100.0
     assert len(info["per_task"][0]["metrics"]["successes"]) == 2
     assert all(Path(p).exists() for p in info["overall"]["video_paths"])
+    strip = rollout_strip(
+        tmp_path / "eval", ["push_left", "tip"], ["Push-L", "Tip"], tmp_path / "rollouts.png", frames=4
+    )
+    first = "✓" if info["per_task"][0]["metrics"]["successes"][0] else "✗"
+    assert strip == tmp_path / "rollouts.png" and plt.imread(strip).shape[:2] == (135, 504), "one row: push_left"
+    assert first_episode_outcomes(info)["push_left"][0] == (first == "✓")
     for printed in (trained, evaluated):
         assert_at_most_one_line_about_torchcodec(printed)

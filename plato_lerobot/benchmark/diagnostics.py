@@ -8,11 +8,11 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import pyarrow.parquet as pq
 import torch
 from tqdm import tqdm
 
 from plato_lerobot import features as F
+from plato_lerobot.datasets.frames import read_columns
 from plato_lerobot.policies.common.batching import action_changepoints, clip_inputs
 from plato_lerobot.worlds.registry import WorldSpec
 
@@ -81,14 +81,11 @@ def copy_baseline_l1(root: Path) -> float:
     """Mean |a_t - a_{t-1}| / std over the frames of a dataset (inside episodes): the copy floor."""
     stats = json.loads((root / "meta" / "stats.json").read_text())[F.ACTION]
     std = np.maximum(np.asarray(stats["std"], dtype=np.float64), 1e-8)
-    errors = []
-    for path in sorted(root.glob("data/*/*.parquet")):
-        table = pq.read_table(path, columns=[F.ACTION, "episode_index"])
-        action = np.stack(table.column(F.ACTION).to_numpy(zero_copy_only=False)).astype(np.float64)
-        episode = table.column("episode_index").to_numpy()
-        same = episode[1:] == episode[:-1]
-        errors.append((np.abs(np.diff(action, axis=0)) / std)[same])
-    return float(np.concatenate(errors).mean())
+    columns, offsets = read_columns(root, [F.ACTION])
+    action = columns[F.ACTION].astype(np.float64)
+    same = np.ones(len(action) - 1, dtype=bool)
+    same[offsets[1:-1] - 1] = False  # no difference across an episode boundary
+    return float((np.abs(np.diff(action, axis=0)) / std)[same].mean())
 
 
 FRAME_KINDS = ("start at rest", "wait at rest", "in contact", "moving")
@@ -112,13 +109,7 @@ def fit_by_frame_kind(
 ) -> dict:
     """First-step waypoint error (``axes.unit``) per frame kind; the goal is the segmented dataset's
     ``observation.goal`` (the object state after the frame's interaction), as in evaluation."""
-    columns = [F.OBS_STATE, F.OBS_ENV_STATE, F.OBS_GOAL, F.ACTION, F.CONTACT_SMOOTHED, "episode_index"]
-    tables = [pq.read_table(path, columns=columns) for path in sorted(root.glob("data/*/*.parquet"))]
-    data = {
-        key: np.concatenate([np.stack(t.column(key).to_numpy(zero_copy_only=False)) for t in tables]) for key in columns
-    }
-    episode = data["episode_index"].reshape(-1)
-    offsets = np.r_[np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]]), len(episode)]
+    data, offsets = read_columns(root, [F.OBS_STATE, F.OBS_ENV_STATE, F.OBS_GOAL, F.ACTION, F.CONTACT_SMOOTHED])
     contact = data[F.CONTACT_SMOOTHED].reshape(-1).astype(bool)
     kinds = frame_kinds(axes, data[F.OBS_STATE], data[F.ACTION], contact, offsets)
     rng, result = np.random.default_rng(seed), {}

@@ -107,17 +107,6 @@ def episode_ids(offsets: np.ndarray) -> np.ndarray:
     return np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
 
 
-def offsets_from_episode_index(episode_index: np.ndarray) -> np.ndarray:
-    """Offsets of a frame-ordered ``episode_index`` column; each episode must be contiguous."""
-    if len(episode_index) == 0:
-        return np.zeros(1, dtype=np.int64)
-    change = np.flatnonzero(np.diff(episode_index)) + 1
-    offsets = np.concatenate([[0], change, [len(episode_index)]]).astype(np.int64)
-    if len(np.unique(episode_index[offsets[:-1]])) != len(offsets) - 1:
-        raise SegmentationError("the frames of an episode are not contiguous; cannot segment")
-    return offsets
-
-
 def smooth_contact(contact: np.ndarray, offsets: np.ndarray, before: int = 3, after: int = 2) -> np.ndarray:
     """Binary dilation ``m_t = max(c_{t-before}, ..., c_{t+after})``, truncated at episode ends.
 

@@ -15,8 +15,9 @@ from lerobot.datasets.compute_stats import compute_episode_stats
 from lerobot.utils.utils import flatten_dict
 from tqdm import tqdm
 
+from plato_lerobot.datasets.frames import column_array, episode_offsets
 from plato_lerobot.datasets.integrity import non_finite_message
-from plato_lerobot.datasets.segment import Segmentation, SegmentationError, offsets_from_episode_index
+from plato_lerobot.datasets.segment import Segmentation, SegmentationError
 from plato_lerobot.features import (
     ACTION,
     CONTACT,
@@ -52,10 +53,7 @@ def arrow_column(dataset: LeRobotDataset, key: str) -> np.ndarray:
     LeRobot stores shape-(1,) features as scalars and vectors as fixed-size lists; flattening
     the Arrow list avoids materialising one Python object per frame.
     """
-    column = dataset.hf_dataset.data.column(key).combine_chunks()
-    if pa.types.is_fixed_size_list(column.type):
-        return column.flatten().to_numpy(zero_copy_only=False).reshape(len(column), column.type.list_size)
-    return column.to_numpy(zero_copy_only=False)
+    return column_array(dataset.hf_dataset.data.column(key))
 
 
 def read_raw_play(dataset: LeRobotDataset, from_motion: bool) -> RawPlay:
@@ -78,7 +76,10 @@ def read_raw_play(dataset: LeRobotDataset, from_motion: bool) -> RawPlay:
     if np.any(np.diff(index) <= 0):
         raise SegmentationError("frames are not stored in increasing 'index' order")
     episode = arrow_column(dataset, "episode_index")
-    offsets = offsets_from_episode_index(episode)
+    try:
+        offsets = episode_offsets(episode)
+    except ValueError as error:
+        raise SegmentationError(f"{error}; cannot segment") from None
     return RawPlay(
         offsets=offsets,
         episode_index=episode[offsets[:-1]],

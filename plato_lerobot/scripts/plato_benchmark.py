@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-from plato_lerobot.benchmark import latents, results
+from plato_lerobot.benchmark import latents, pictures, results
 from plato_lerobot.benchmark.presets import METHODS, PRESETS, Preset, preset_for
 from plato_lerobot.benchmark.runner import (
     SEGMENTED_BEFORE,
@@ -248,6 +248,10 @@ def run_benchmark(
         world, tasks, list(preset.methods), trainings, evals, as_dict(preset), copy_baseline_l1(dataset[0]), diagnoses
     )
     paths = results.write_all(table, bench.out)
+    if "plato" in preset.methods:  # what PLATO does, from its first seed's evaluation videos
+        eval_dir = bench.out / "runs" / "plato" / f"seed{preset.seeds[0]}" / "eval"
+        if strip := pictures.rollout_strip(eval_dir, tasks, table["titles"], bench.out / "rollouts_plato.png"):
+            paths["rollouts"] = strip
     if heldout is not None:
         checkpoints = {m: bench.checkpoint(RunKey(m, preset.seeds[0])) for m in latent_methods}
         figure = latents.latent_figure(

@@ -107,15 +107,11 @@ class HindsightGoals:
     """The object state of every frame, normalised as a goal, and each frame's episode end (by global index)."""
 
     def __init__(self, root: Path | str, config, stats: dict):
-        from plato_lerobot.policies.common.sampler import read_frame_table
+        from plato_lerobot.datasets.frames import read_columns
 
-        table = read_frame_table(root, ["index", "episode_index", OBS_STATE, OBS_ENV_STATE, ACTION])
-        episode = table.column("episode_index").to_numpy()
-        starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
-        ends = np.r_[starts[1:], len(episode)] - 1
-        self.last = np.repeat(ends, np.diff(np.r_[starts, len(episode)])).astype(np.int64)
-        columns = {key: table.column(key).combine_chunks() for key in (OBS_STATE, OBS_ENV_STATE, ACTION)}
-        columns = {key: c.flatten().to_numpy().reshape(len(c), -1) for key, c in columns.items()}
+        columns, offsets = read_columns(root, ["episode_index", OBS_STATE, OBS_ENV_STATE, ACTION])
+        episode = columns.pop("episode_index")
+        self.last = np.repeat(offsets[1:] - 1, np.diff(offsets)).astype(np.int64)  # each frame's episode end
         if problem := non_finite_message(root, columns, episode):
             raise NonFiniteDataError(problem)  # LeRobot's loader would hand these frames to the model as they are
         objects = columns[OBS_ENV_STATE].astype(np.float32)

@@ -19,10 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
-from plato_lerobot.datasets.integrity import NonFiniteDataError, non_finite_message, require_readable
+from plato_lerobot.datasets.frames import read_columns
+from plato_lerobot.datasets.integrity import NonFiniteDataError, non_finite_message
 from plato_lerobot.features import (
     ACTION,
     GOAL_END,
@@ -43,19 +42,6 @@ RANGE_COLUMNS = (INTERACTION_INDEX, PRE_START, INTERACTION_START, INTERACTION_EN
 
 class NotSegmentedError(ValueError):
     """The dataset lacks the columns of the segmentation transform."""
-
-
-def read_frame_table(root: Path | str, columns: list[str], repo_id: str | None = None) -> pa.Table:
-    """``columns`` of every frame of the dataset on disk, in ``index`` order (checked to be 0..N-1)."""
-    files = sorted(Path(root).glob("data/*/*.parquet"))
-    if not files:
-        raise FileNotFoundError(f"no data/*/*.parquet under {root}: is the dataset downloaded?")
-    require_readable(root)  # names a truncated file and the fix, where pyarrow names none
-    table = pa.concat_tables(pq.read_table(f, columns=columns) for f in files).sort_by("index")
-    index = table.column("index").to_numpy()
-    if not np.array_equal(index, np.arange(len(index))):
-        raise ValueError(f"dataset {repo_id or root}: frame 'index' is not 0..N-1 in the parquet files.")
-    return table
 
 
 @dataclass
@@ -87,18 +73,16 @@ class PlayFrames:
         """
         require_segmented(features, root, repo_id)
         refuse_episode_selection(root, repo_id)
-        table = read_frame_table(root, list(FRAME_COLUMNS + RANGE_COLUMNS), repo_id)
-        episode = table.column("episode_index").to_numpy()
-        starts = np.flatnonzero(np.r_[True, episode[1:] != episode[:-1]])
+        read, offsets = read_columns(root, list(FRAME_COLUMNS + RANGE_COLUMNS), repo_id)
         frames = cls(
-            offsets=np.r_[starts, len(episode)].astype(np.int64),
-            state=_matrix(table, OBS_STATE),
-            env_state=_matrix(table, OBS_ENV_STATE),
-            action=_matrix(table, ACTION),
-            ranges={key: table.column(key).to_numpy().astype(np.int64).reshape(-1) for key in RANGE_COLUMNS},
+            offsets=offsets,
+            state=read[OBS_STATE].astype(np.float32),
+            env_state=read[OBS_ENV_STATE].astype(np.float32),
+            action=read[ACTION].astype(np.float32),
+            ranges={key: read[key].astype(np.int64).reshape(-1) for key in RANGE_COLUMNS},
         )
         columns = {OBS_STATE: frames.state, OBS_ENV_STATE: frames.env_state, ACTION: frames.action}
-        if problem := non_finite_message(repo_id or root, columns, episode):
+        if problem := non_finite_message(repo_id or root, columns, read["episode_index"]):
             raise NonFiniteDataError(problem)  # before a step: a NaN frame makes the whole model NaN
         return frames
 
@@ -207,11 +191,6 @@ def _episode_list(value: str) -> list[int] | str:
     except yaml.YAMLError:
         return value
     return [int(e) for e in parsed] if isinstance(parsed, list) else value
-
-
-def _matrix(table: pa.Table, key: str) -> np.ndarray:
-    column = table.column(key).combine_chunks()
-    return column.flatten().to_numpy().reshape(len(column), -1).astype(np.float32)
 
 
 @dataclass

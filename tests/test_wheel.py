@@ -97,7 +97,7 @@ def test_an_installed_wheel_finds_its_configs_and_cards_without_the_checkout(ins
 
 @pytest.mark.slow
 def test_an_installed_wheel_runs_the_smoke_benchmark(installed, tmp_path):
-    """The issue's target: the benchmark's whole pipeline from a wheel install, outside the checkout (~2 min)."""
+    """The benchmark's whole pipeline from a wheel install, outside the checkout (about 3 minutes on 2 cores)."""
     result = outside_the_checkout(
         installed,
         tmp_path,

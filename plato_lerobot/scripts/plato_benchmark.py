@@ -1,5 +1,5 @@
 """``plato-benchmark``: record -> segment -> lerobot-train (methods x seeds) -> lerobot-eval (all tasks)
--> results.md / results.csv / results.json, success_bars.png and latents_tsne.png.
+-> results.md / results.csv / results.json, success_bars.png, latents_tsne.png and rollouts_plato.png.
 
     plato-benchmark --world block2d --preset smoke --output outputs/bench_smoke
     plato-benchmark --world block2d --preset cpu --output outputs/bench_cpu --background   # resumable

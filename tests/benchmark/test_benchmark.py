@@ -66,7 +66,7 @@ def test_smoke_preset_end_to_end(smoke):
     assert "Push-L" in markdown and "Copy baseline" in markdown and "Settings beyond the defaults" in markdown
     assert "segmented at contact" in markdown and results["preset"]["segmentation"] == "contact"
     assert "success, posterior z (%)" in markdown and "LeRobot data share" in markdown
-    for name in ("success_bars.png", "latents_tsne.png"):
+    for name in ("success_bars.png", "latents_tsne.png", "rollouts_plato.png"):
         assert (out / name).read_bytes()[:8] == PNG, name
     embedding = np.load(out / "latents_tsne.npz")
     assert embedding["plato"].shape == (len(embedding["labels"]), 2)

@@ -2,7 +2,7 @@
 
 1. A quick check of the world: every evaluation task's oracle (the goal's own scripted waypoints
    replayed from the restored start) must reach its goal, or the world cannot grade a policy.
-2. The ``demo`` preset of ``plato-benchmark`` on Block2D (about 15 minutes on 2 cores): record
+2. The ``demo`` preset of ``plato-benchmark`` on Block2D (the cpu recipe for 2,000 steps, 1 seed): record
    scripted play, segment it, train PLATO, Play-LMP and Play-GCBC with ``lerobot-train``, evaluate
    every task with ``lerobot-eval``, and print the table next to the paper's with the paths of
    results.md / .csv / .json, the bar chart and the latent t-SNE.
@@ -90,11 +90,11 @@ def main(argv: list[str] | None = None) -> None:
 
     from plato_lerobot.scripts import plato_benchmark as cli
 
-    bench_args = cli.build_parser().parse_args(
-        ["--world", "block2d", "--preset", args.preset, "--output", str(args.output), *rest]
-    )
+    # Both cores by default (a later --jobs in the arguments wins): the preset is sized for it.
+    bench_argv = ["--world", "block2d", "--preset", args.preset, "--output", str(args.output), "--jobs", "2", *rest]
+    bench_args = cli.build_parser().parse_args(bench_argv)
     if bench_args.background:
-        cli.detach(["--world", "block2d", "--preset", args.preset, "--output", str(args.output), *rest], args.output)
+        cli.detach(bench_argv, args.output)
         return
     try:
         outcome = cli.run_benchmark(

@@ -217,6 +217,7 @@ def test_diagnose_finds_the_robot_in_every_world():
     assert hand.distance(np.array([0.0, 0.0, 0.0]), np.array([0.003, 0.004, 0.0])) == pytest.approx(5.0)  # mm
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_diagnose_refuses_bad_input_with_the_fix(smoke):
     out, _ = smoke
     checkpoint = out / "runs" / "plato" / "seed0" / "train" / "checkpoints" / "last" / "pretrained_model"
@@ -419,6 +420,7 @@ def smoke_copy(smoke, tmp_path) -> tuple[Path, list[str]]:
     return out, [*benchmark_command(), "--world", "block2d", "--preset", "smoke", "--output", str(out), "--no-tsne"]
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_a_rerun_with_other_settings_refuses_naming_each_difference(smoke, tmp_path):
     """A rerun kept 400-step stages under a 20-step label ('done before, kept') and relabelled results.json."""
     out, command = smoke_copy(smoke, tmp_path)

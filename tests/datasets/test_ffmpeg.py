@@ -15,6 +15,7 @@ from plato_lerobot.datasets import ffmpeg
 BIN = Path(sys.executable).parent
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 @pytest.mark.parametrize("video", [False, True], ids=["state-only", "video"])
 def test_plato_segment_prints_no_torchcodec_traceback(tmp_path, video):
     """A fresh process, as a user runs it: LeRobot opens two datasets, each used to log ~100 lines."""

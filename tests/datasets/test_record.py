@@ -165,6 +165,7 @@ def test_interrupted_recording_keeps_finished_episodes_and_resumes(tmp_path):
         pytest.param("SIGTERM to the parent", marks=pytest.mark.slow),
     ],
 )
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_ctrl_c_during_parallel_recording_merges_finished_episodes_and_resume_fills_the_gaps(tmp_path, signalled):
     root = tmp_path / "play"
     command = [
@@ -292,6 +293,7 @@ def assert_complete(root: Path, total: int, tmp_path: Path) -> None:
         assert dataset.meta.stats[key]["count"] == reference.meta.stats[key]["count"]
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_sigterm_stops_like_ctrl_c_and_resume_completes(tmp_path):
     """SIGTERM's default action killed the recorder outright: footer-less parquet files, nothing loadable."""
     root = tmp_path / "play"
@@ -310,6 +312,7 @@ def test_sigterm_stops_like_ctrl_c_and_resume_completes(tmp_path):
     assert_complete(root, kept + 2, tmp_path)
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_sigkill_loses_only_the_unclosed_episodes_and_resume_repairs_the_tail(tmp_path, capsys):
     """A SIGKILL used to leave info.json counting episodes in footer-less files; --resume failed (ArrowInvalid)."""
     root = tmp_path / "play"
@@ -890,6 +893,7 @@ def test_resume_with_other_recording_settings_is_refused(tmp_path, other, flag):
     assert record.recorded_episode_ids(root) == [0], "nothing recorded"
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_workers_keep_the_recording_settings_through_the_merge(tmp_path):
     root = tmp_path / "play"
     plato_record.main(

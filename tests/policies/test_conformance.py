@@ -140,6 +140,7 @@ def test_block2d_checkpoint_on_a_block3d_env_names_both_worlds_when_loaded(play)
     assert "--env.type=plato_block2d" in message and "plato-record --world block3d_flat" in message
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_lerobot_eval_on_another_world_names_both_worlds(play, tmp_path):
     log = run(
         [
@@ -202,6 +203,7 @@ def test_episode_selection_in_a_config_file_unless_the_command_line_clears_it(tm
     assert episode_selection([f"--config_path={config}", "--dataset.episodes=null"]) is None
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_lerobot_train_refuses_dataset_episodes_with_the_command_that_makes_the_subset(play, tmp_path):
     log = lerobot_train(play["segmented"], tmp_path / "out", "--steps=2", "--dataset.episodes=[0,2]", ok=False)
     assert EpisodeSelectionError.__name__ in log and "lerobot-edit-dataset" in log

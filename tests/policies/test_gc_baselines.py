@@ -383,6 +383,7 @@ def test_lerobot_train_then_lerobot_eval(play, checkpoints, policy_type, tmp_pat
     assert info["overall"]["n_episodes"] == 1 and 0.0 <= info["overall"]["pc_success"] <= 100.0
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 @pytest.mark.parametrize("policy_type", GC_TYPES)
 def test_example_script_runs_on_the_checkpoint(checkpoints, policy_type, tmp_path):
     stdout = run(
@@ -412,6 +413,7 @@ def test_example_script_runs_on_the_checkpoint(checkpoints, policy_type, tmp_pat
     assert done.returncode != 0 and f"holds a '{policy_type}' policy" in done.stderr
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_plain_act_without_goal_is_the_documented_reference(play, tmp_path):
     """docs/training.md's no-goal reference command runs on a segmented Block2D dataset; its network has no goal input."""
     docs = (REPO / "docs" / "training.md").read_text()

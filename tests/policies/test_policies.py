@@ -381,6 +381,7 @@ def test_lerobot_train_discovers_and_trains(play, tmp_path, policy_type):
     assert (tmp_path / "out" / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").exists()
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_lerobot_train_plato_with_in_training_evaluation_then_rollout_from_the_checkpoint(play, tmp_path):
     out = tmp_path / "out"
     log = lerobot_train(
@@ -415,6 +416,7 @@ def test_lerobot_train_plato_with_in_training_evaluation_then_rollout_from_the_c
     assert "ROLLOUT_OK (1, 3)" in run([sys.executable, "-c", code])
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_resume_continues_the_same_run(play, tmp_path):
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
     lerobot_train(play, straight, "plato", 4, "--save_freq=2")
@@ -429,6 +431,7 @@ def test_resume_continues_the_same_run(play, tmp_path):
         torch.testing.assert_close(a[key], b[key], msg=key)
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_two_process_training_with_torchrun(play, tmp_path):
     if shutil.which("torchrun", path=str(BIN)) is None:
         pytest.skip("torchrun not installed")

@@ -183,6 +183,7 @@ def test_goal_demo_replay_succeeds(task):
     env.close()
 
 
+@pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_a_rarely_feasible_task_still_gets_a_goal():
     """cabinet_open can start in ~5 % of draws; seed 100019 found none in the base's 100 attempts."""
     env = gym.make("plato/Playroom3D-v0", task="cabinet_open", render_mode=None)
@@ -242,7 +243,7 @@ def test_lerobot_env_type_takes_one_a_list_or_all():
 def test_record_and_keyboard_by_world_name(tmp_path):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from plato_lerobot.play import keyboard
+    from plato_lerobot.scripts import plato_teleop
     from plato_lerobot.scripts.plato_record import main
 
     main(
@@ -263,7 +264,7 @@ def test_record_and_keyboard_by_world_name(tmp_path):
     assert dataset.meta.total_episodes == 1 and 0 < dataset.meta.total_frames <= 25
     assert dataset.features[F.OBS_ENV_STATE]["shape"] == (19,) and dataset.meta.robot_type == "playroom3d"
     assert "Playroom3D play data" in (tmp_path / "ds" / "README.md").read_text()
-    keyboard.main(["--world", "playroom3d", "--max-steps", "2"])  # plato-teleop: the 3D keyboard player
+    plato_teleop.main(["--world", "playroom3d", "--max-steps", "2"])  # plato-teleop: the 3D keyboard player
 
 
 @pytest.mark.slow

@@ -31,6 +31,10 @@ def main() -> None:
     )
     parser.add_argument("--frames", type=int, default=6)
     args = parser.parse_args()
+    if not (args.checkpoint / "config.json").is_file():
+        parser.error(f"{args.checkpoint} is not a checkpoint folder (no config.json): pass a pretrained_model folder")
+    if args.episodes < 1 or args.frames < 2:
+        parser.error("--episodes must be at least 1 and --frames at least 2")
     tasks = world_tasks(args.world)
     with tempfile.TemporaryDirectory() as folder:
         command = [
@@ -44,7 +48,9 @@ def main() -> None:
             "--policy.device=cpu",
             f"--output_dir={folder}/eval",
         ]
-        subprocess.run(command, check=True, capture_output=True)
+        print(f"lerobot-eval: {args.episodes} episode(s) per task, {len(tasks)} tasks (its own progress bar follows)")
+        if subprocess.run(command).returncode != 0:
+            raise SystemExit(f"lerobot-eval failed on {args.checkpoint} (its output is above); nothing was drawn")
         titles = [task_title(args.world, task) for task in tasks]
         path = pictures.rollout_strip(Path(folder) / "eval", tasks, titles, args.out, frames=args.frames)
     print(f"rollouts of {args.checkpoint} in {args.world}: {path}")

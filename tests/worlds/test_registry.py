@@ -19,7 +19,7 @@ from plato_lerobot.play.keyboard_player import KeyboardPlayer
 from plato_lerobot.play.primitive import PrimitiveLibrary
 from plato_lerobot.scripts import plato_benchmark as benchmark_cli, plato_record, plato_segment
 from plato_lerobot.worlds import add_world, registry
-from plato_lerobot.worlds.lerobot_envs import env_config_class
+from plato_lerobot.worlds.lerobot_envs import ENV_CONFIGS, env_config_class
 
 
 @pytest.mark.parametrize("name", sorted(registry.WORLDS))
@@ -109,6 +109,7 @@ def toy_world(tmp_path, monkeypatch) -> registry.WorldSpec:
     del registry.WORLDS[spec.name]
     gym.registry.pop(spec.gym_id)
     EnvConfig._choice_registry.pop(spec.env_type, None)
+    ENV_CONFIGS.pop(spec.name, None)
 
 
 def test_a_new_world_is_one_registry_entry(toy_world, tmp_path):

@@ -63,6 +63,8 @@ class Preset:
     # state and the tracked object state, docs/segmentation.md).
     segmentation: str = "contact"
     false_contact: float = 0.0  # plato-segment --false-contact: % of the interactions made false (the paper's ablation)
+    # plato-record --kind-weights of both plays: (kind, weight) pairs, () for the kinds drawn uniformly.
+    kind_weights: tuple[tuple[str, float], ...] = ()
 
     def steps_for(self, method: str) -> int | None:
         return dict(self.method_steps).get(method, self.steps)

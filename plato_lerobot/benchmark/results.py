@@ -139,6 +139,7 @@ def markdown(results: dict) -> str:
             if preset.get("false_contact")
             else ""
         )
+        + "".join(f", {kind} drawn x{weight:g}" for kind, weight in preset.get("kind_weights", {}).items())
         + ".",
         "",
         "| method | " + " | ".join(titles) + " | avg |",

@@ -76,6 +76,7 @@ def stop_children(signum: int = signal.SIGTERM) -> None:
 
 
 SEGMENTED_BEFORE = {"segmentation": "contact", "false_contact": 0.0}  # what a segmentation without these keys used
+RECORDED_BEFORE = {"kind_weights": {}}  # what a recording without these keys used
 
 
 def setting_differences(made: dict, wanted: dict) -> list[str]:
@@ -292,9 +293,10 @@ class Benchmark:
         raw, segmented = self.data(name), self.data(f"{name}_segmented")
         raw_repo, seg_repo = f"local/{self.world}_{name}", f"local/{self.world}_{name}_segmented"
         raw_done, seg_done = raw.with_name(f"{name}.done.json"), segmented.with_name(f"{name}_segmented.done.json")
-        wanted = {"hours": hours, "seed": seed, "workers": self.preset.record_workers}
+        kind_weights = dict(self.preset.kind_weights)
+        wanted = {"hours": hours, "seed": seed, "workers": self.preset.record_workers, "kind_weights": kind_weights}
         made = read_json(raw_done)
-        if made is not None and (differences := setting_differences(made, wanted)):
+        if made is not None and (differences := setting_differences({**RECORDED_BEFORE, **made}, wanted)):
             raise StageSettingsError(
                 f"the {name} play in {self.out} was recorded with {'; '.join(differences)}; every run of this folder "
                 "trained on it. Use another --output for other play."
@@ -318,6 +320,8 @@ class Benchmark:
             ]
             if self.preset.record_workers > 1:
                 args += ["--workers", str(self.preset.record_workers)]
+            if kind_weights:
+                args += ["--kind-weights", *(f"{kind}={weight:g}" for kind, weight in kind_weights.items())]
             _, seconds = self.execute(f"record {name}", args, f"record_{name}")
             write_json(raw_done, {**wanted, "seconds": seconds})
             self.say(f"    done in {seconds:.0f} s")
@@ -613,6 +617,7 @@ def load_benchmark(folder: Path) -> Benchmark:
             "seeds": tuple(fields["seeds"]),
             "methods": tuple(fields["methods"]),
             "method_steps": tuple(fields.get("method_steps", {}).items()),
+            "kind_weights": tuple(fields.get("kind_weights", {}).items()),
         }
     )
     return Benchmark(folder, saved["world"], preset)
@@ -622,4 +627,5 @@ def as_dict(preset: Preset) -> dict:
     value = asdict(preset)
     value["seeds"], value["methods"] = list(preset.seeds), list(preset.methods)
     value["method_steps"] = dict(preset.method_steps)
+    value["kind_weights"] = dict(preset.kind_weights)
     return value

@@ -223,6 +223,7 @@ def record_shard(
     resume: bool,
     max_episode_steps: int,
     action_labels: str | None = None,
+    kind_weights: dict[str, float] | None = None,
     progress: bool = True,
     close_every: float = 60.0,
     world_kwargs: dict | None = None,
@@ -250,7 +251,8 @@ def record_shard(
                 if stop_requested() or (frame_budget is not None and stats.frames >= frame_budget):
                     break
                 episode_env = goal_worlds.for_episode(episode) if goal_worlds else env
-                player = make_player(source, world, episode_env, np.random.default_rng([seed, episode]), action_labels)
+                rng = np.random.default_rng([seed, episode])
+                player = make_player(source, world, episode_env, rng, action_labels, kind_weights)
                 frames, runs, primitives = record_episode(
                     episode_env, player, sink.dataset, seed + episode, video, max_episode_steps, stop_requested
                 )

@@ -27,12 +27,15 @@ def card_body(
     action_labels: str | None = None,
     hub: bool = False,
     world_kwargs: dict | None = None,
+    kind_weights: dict[str, float] | None = None,
 ) -> str:
     """What was recorded and how to train on it; ``hub`` names repo ids only (no local folder)."""
     counts = primitive_counts(dataset)
     hours = dataset.meta.total_frames / F.FPS / 3600
     labels = f"; **action labels:** {action_labels}" if action_labels else ""
     labels += "".join(f"; **{key}:** {value}" for key, value in sorted((world_kwargs or {}).items()))
+    if kind_weights:
+        labels += "; **primitive kind weights:** " + ", ".join(f"{k} x{w:g}" for k, w in kind_weights.items())
     lines = [
         "## This dataset",
         f"- **World:** `{world}`; **source:** {source} play; **seed:** {seed}{labels}",

@@ -95,7 +95,12 @@ class GoalDemoWorlds:
 
 
 def make_player(
-    source: str, world: str, env: gym.Env, rng: np.random.Generator, action_labels: str | None = None
+    source: str,
+    world: str,
+    env: gym.Env,
+    rng: np.random.Generator,
+    action_labels: str | None = None,
+    kind_weights: dict[str, float] | None = None,
 ) -> Player:
     """The player of ``source``: the world's scripted demonstrator, its keyboard player, or its tasks' goal demos."""
     if source == "goal-demos":
@@ -103,7 +108,7 @@ def make_player(
     if source == "scripted":
         from plato_lerobot.play.demonstrator import ScriptedPlay
 
-        return ScriptedPlay(world, rng, action_labels=action_labels)
+        return ScriptedPlay(world, rng, action_labels=action_labels, kind_weights=kind_weights)
     from plato_lerobot.play.keyboard import make_keyboard_player
 
     return make_keyboard_player(world, env)

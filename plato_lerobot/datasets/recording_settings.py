@@ -2,7 +2,7 @@
 
 A resume appends to the dataset, so it must play the same kind of data: the same world and world
 options, the same source (scripted play, keyboard play or goal demos), the same action labels and
-the same rate. Otherwise phase-label, carrot and goal-demo episodes end up in one dataset under
+primitive kind weights, and the same rate. Otherwise phase-label, carrot and goal-demo episodes end up in one dataset under
 one card. The settings are kept in ``meta/plato_recording.json`` (LeRobot ignores the file), written
 with the episode ids at every close, so a killed recording has them too.
 """
@@ -19,6 +19,7 @@ FLAGS = {
     "world": "--world",
     "source": "--source",
     "action_labels": "--action-labels",
+    "kind_weights": "--kind-weights",
     "yaw_range": "--yaw-range",
     "video": "--video",
     "fps": "the world's rate (fps)",
@@ -30,7 +31,13 @@ class RecordingSettingsError(ValueError):
 
 
 def recording_settings(
-    world: str, source: str, action_labels: str | None, yaw_range: str | None, video: bool, fps: int
+    world: str,
+    source: str,
+    action_labels: str | None,
+    yaw_range: str | None,
+    video: bool,
+    fps: int,
+    kind_weights: dict[str, float] | None = None,
 ) -> dict:
     return {
         "world": world,
@@ -39,6 +46,7 @@ def recording_settings(
         "yaw_range": yaw_range,
         "video": bool(video),
         "fps": int(fps),
+        "kind_weights": dict(kind_weights or {}),  # {}: the kinds drawn uniformly
     }
 
 
@@ -71,7 +79,9 @@ def check_resume(root: Path, now: dict) -> str | None:
     """
     recorded = read_settings(root)
     note = None
-    if recorded is None:
+    if recorded is not None:
+        recorded = {"kind_weights": {}, **recorded}  # settings files from before the option: uniform kinds
+    else:
         info = json.loads((Path(root) / "meta" / "info.json").read_text())
         recorded = {"world": info.get("robot_type"), "fps": info.get("fps")}
         note = (

@@ -2,15 +2,18 @@
 
 An episode is one env reset. The demonstrator draws how many primitives to chain (3-5, or the
 library's ``CHAIN_LENGTH``), and before each one looks at the current scene, lists the feasible
-primitives, draws one kind (push, pull, tip, ...) uniformly, then one of its feasible sides (or,
-where the library has ``draw_choice``, one feasible primitive by its released weights: Mug3D's
-kinds, Playroom3D's sequential meta-policy, which looks at the previous choice), and its random parameters, and runs it (reach, act, wait, retreat) until
-it finishes or times out. The episode ends when the chain is done
+primitives, draws one kind (push, pull, tip, ...) uniformly, or in proportion to ``kind_weights``
+(the released ``--oversample_tip`` is ``{"tip": 8}``), then one of its feasible sides (or, where the
+library has ``draw_choice``, one feasible primitive by its released weights: Mug3D's kinds,
+Playroom3D's sequential meta-policy, which looks at the previous choice), and its random
+parameters, and runs it (reach, act, wait, retreat) until it finishes or times out. The episode ends when the chain is done
 or nothing is feasible. Keyboard play exposes the same ``reset`` / ``act`` / ``task`` interface,
 so the recorder writes both the same way.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -31,13 +34,19 @@ class ScriptedPlay:
         rng: np.random.Generator,
         chain_length: tuple[int, int] | None = None,
         action_labels: str | None = None,
+        kind_weights: Mapping[str, float] | None = None,
     ):
-        """``action_labels``: Block2D only, ``phase`` (default) or ``carrot`` (see worlds/block2d/primitives.py)."""
+        """``action_labels``: Block2D only, ``phase`` (default) or ``carrot`` (see worlds/block2d/primitives.py).
+
+        ``kind_weights``: kind -> relative weight of drawing it when feasible (unnamed kinds weigh 1);
+        None draws the kinds uniformly, with the random stream of recordings made before the option.
+        """
         if world not in WORLDS:
             raise ValueError(f"No scripted primitives for world {world!r}; known: {sorted(WORLDS)}.")
         if action_labels is not None and world != "block2d":
             raise ValueError(f"action_labels is a Block2D option; {world!r} always records phase targets.")
         self.library = primitive_library(world)
+        self.kind_weights = check_kind_weights(world, self.library, kind_weights)
         self.primitive_options = {"labels": action_labels} if action_labels else {}
         self.rng = rng
         self.chain_length = chain_length or getattr(self.library, "CHAIN_LENGTH", CHAIN_LENGTH)
@@ -75,11 +84,32 @@ class ScriptedPlay:
         if draw is not None:
             choice = draw(scene, choices, self.rng, self.previous)
         else:
-            kinds = sorted({c.kind for c in choices})
-            kind = kinds[self.rng.integers(len(kinds))]
+            kind = self._draw_kind(sorted({c.kind for c in choices}))
             sides = [c for c in choices if c.kind == kind]
             choice = sides[self.rng.integers(len(sides))]
         self.previous = choice
         self.primitive = self.library.make_primitive(scene, choice, self.rng, **self.primitive_options)
         self.remaining -= 1
         return True
+
+    def _draw_kind(self, kinds: list[str]) -> str:
+        if not self.kind_weights:
+            return kinds[self.rng.integers(len(kinds))]
+        weights = np.array([self.kind_weights.get(kind, 1.0) for kind in kinds])
+        return kinds[self.rng.choice(len(kinds), p=weights / weights.sum())]
+
+
+def check_kind_weights(world: str, library, kind_weights: Mapping[str, float] | None) -> dict[str, float]:
+    """The weights as a plain dict, refused when the world draws by its own weights, or a kind or weight is wrong."""
+    if not kind_weights:
+        return {}
+    if hasattr(library, "draw_choice"):
+        raise ValueError(
+            f"{world!r} draws its primitives by the released weights of its own library; kind weights are for "
+            f"the worlds that draw kinds uniformly."
+        )
+    if unknown := sorted(set(kind_weights) - set(library.KINDS)):
+        raise ValueError(f"Unknown primitive kind(s) {unknown} for {world!r}; its kinds are {list(library.KINDS)}.")
+    if bad := {kind: w for kind, w in kind_weights.items() if not (np.isfinite(w) and w > 0)}:
+        raise ValueError(f"Kind weights must be positive finite numbers, got {bad}.")
+    return {kind: float(w) for kind, w in sorted(kind_weights.items())}

@@ -13,3 +13,15 @@ def hub_repo_id(text: str) -> str:
         return repo_id(text)
     except ValueError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def kind_weight(text: str) -> tuple[str, float]:
+    """``--kind-weights tip=8``: one primitive kind and its relative weight."""
+    kind, equals, weight = text.partition("=")
+    try:
+        value = float(weight)
+    except ValueError:
+        value = None
+    if not (equals and kind and value is not None):
+        raise argparse.ArgumentTypeError(f"expected KIND=WEIGHT (e.g. tip=8), got {text!r}")
+    return kind, value

@@ -9,7 +9,8 @@ Budgets override the preset: --steps, --batch-size, --hours-of-play, --episodes-
 --methods plato play_lmp play_gcbc plato_pre plato_r gc_act gc_diffusion, and --method-steps gc_act=900 for
 one method's steps (an equal wall-clock budget, docs/benchmark.md). The play is segmented at contact unless
 --segmentation motion (without the contact sensor, docs/segmentation.md); --false-contact P makes P % of the
-interactions false (the paper's robustness ablation). Rerunning the same command skips every
+interactions false (the paper's robustness ablation); --kind-weights tip=8 records play that draws the tip
+primitive 8 times as often (plato-record --kind-weights). Rerunning the same command skips every
 finished stage (data, each training, each evaluation) and resumes an interrupted training. A rerun with
 other settings refuses, naming each difference: use another --output, or --redo train|eval|diagnose.
 Ctrl-C stops every running command; rerun the same command to resume.
@@ -42,7 +43,9 @@ from plato_lerobot.benchmark.runner import (
     stop_children,
     write_json,
 )
-from plato_lerobot.worlds.registry import WORLDS
+from plato_lerobot.play.demonstrator import check_kind_weights
+from plato_lerobot.scripts.arguments import kind_weight
+from plato_lerobot.worlds.registry import WORLDS, primitive_library
 
 HELDOUT_SEED = 10_000
 
@@ -83,6 +86,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="P",
         help="make P %% of the interactions false contacts (plato-segment --false-contact; the "
         "paper's robustness ablation)",
+    )
+    parser.add_argument(
+        "--kind-weights",
+        nargs="+",
+        type=kind_weight,
+        metavar="KIND=WEIGHT",
+        help="record the play with these primitive kinds drawn this many times as often as the others "
+        "(plato-record --kind-weights, e.g. tip=8)",
     )
     parser.add_argument("--jobs", type=positive(int), default=1, help="runs (train + eval) in parallel")
     parser.add_argument(
@@ -152,6 +163,7 @@ def resolve_preset(args: argparse.Namespace) -> Preset:
         methods=tuple(args.methods) if args.methods else None,
         segmentation=args.segmentation,
         false_contact=args.false_contact,
+        kind_weights=tuple(sorted(dict(args.kind_weights).items())) if args.kind_weights else None,
     )
     return preset
 
@@ -290,6 +302,10 @@ def main(argv: list[str] | None = None) -> None:
         build_parser().error(
             f"--method-steps names {idle}, which this run does not train (--methods {list(preset.methods)})"
         )
+    try:
+        check_kind_weights(args.world, primitive_library(args.world), dict(preset.kind_weights))
+    except ValueError as error:
+        build_parser().error(str(error))
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda signum, _frame: stop_children(signum))
     try:

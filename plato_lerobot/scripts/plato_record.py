@@ -49,9 +49,11 @@ from plato_lerobot.datasets.recording_settings import (
     recording_settings,
 )
 from plato_lerobot.lifetime import follow_parent_from_env
+from plato_lerobot.play.demonstrator import check_kind_weights
 from plato_lerobot.play.keyboard_player import NoDisplayError, require_display
-from plato_lerobot.scripts.arguments import hub_repo_id
+from plato_lerobot.scripts.arguments import hub_repo_id, kind_weight
 from plato_lerobot.worlds import WORLDS  # importing the package registers the gym ids
+from plato_lerobot.worlds.registry import primitive_library
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -93,6 +95,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "one-step waypoints of the released velocity profiles (an ablation; see docs/notes.md)",
     )
     parser.add_argument(
+        "--kind-weights",
+        nargs="+",
+        type=kind_weight,
+        metavar="KIND=WEIGHT",
+        help="scripted play: draw these primitive kinds this many times as often as the others when they "
+        "are feasible (e.g. tip=8, the released --oversample_tip); default: every feasible kind alike",
+    )
+    parser.add_argument(
         "--yaw-range",
         choices=["full", "subset"],
         default=None,
@@ -112,6 +122,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser.error(
             "--action-labels applies to scripted Block2D play only (the 3D primitives always record phase targets)"
         )
+    if args.kind_weights:
+        if args.source != "scripted":
+            parser.error("--kind-weights weighs the scripted demonstrator's primitives: use it with --source scripted")
+        args.kind_weights = dict(args.kind_weights)
+        try:
+            check_kind_weights(args.world, primitive_library(args.world), args.kind_weights)
+        except ValueError as error:
+            parser.error(str(error))
     if args.world == "block2d" and args.source == "scripted" and args.action_labels is None:
         args.action_labels = "phase"
     if args.workers < 1 or (args.episodes is not None and args.episodes < 1):
@@ -228,7 +246,9 @@ def record_checked(args: argparse.Namespace) -> None:
 def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:
     """plato-record's work while it holds the root's writer lock."""
     before = root_before(args.root)
-    settings = recording_settings(args.world, args.source, args.action_labels, args.yaw_range, args.video, F.FPS)
+    settings = recording_settings(
+        args.world, args.source, args.action_labels, args.yaw_range, args.video, F.FPS, args.kind_weights
+    )
     if (args.root / "meta" / "info.json").exists() and not args.resume:
         raise FileExistsError(
             f"{args.root} already holds a dataset. Pass --resume to append to it, or choose another --root."
@@ -240,6 +260,12 @@ def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:
             print(f"note: {note}")
     episode_ids = episodes_to_record(args.root, args.resume, args.episodes if frame_budget is None else None)
     world_kwargs = {"yaw_range": args.yaw_range} if args.yaw_range else None
+    card = (args.world, args.source, args.seed)
+    card_options = {
+        "action_labels": args.action_labels,
+        "kind_weights": args.kind_weights,
+        "world_kwargs": world_kwargs,
+    }
     common = {
         "world": args.world,
         "source": args.source,
@@ -247,6 +273,7 @@ def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:
         "video": args.video,
         "max_episode_steps": args.max_episode_steps,
         "action_labels": args.action_labels,
+        "kind_weights": args.kind_weights,
         "close_every": args.close_every,
         "world_kwargs": world_kwargs,
         "settings": settings,
@@ -269,11 +296,7 @@ def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     dataset = LeRobotDataset(args.repo_id, root=args.root)
-    write_card(
-        dataset,
-        args.world,
-        card_body(args.world, args.source, args.seed, dataset, args.action_labels, world_kwargs=world_kwargs),
-    )
+    write_card(dataset, args.world, card_body(*card, dataset, **card_options))
     print_summary(stats, dataset, time.perf_counter() - start)
     if stats.interrupted:
         print(
@@ -284,12 +307,11 @@ def record_locked(args: argparse.Namespace, frame_budget: int | None) -> None:
     if args.push_to_hub:
         from plato_lerobot.datasets.hub import push_dataset
 
-        card = (args.world, args.source, args.seed, dataset, args.action_labels)
         push_dataset(
             dataset,
             args.world,
-            card_body(*card, hub=True, world_kwargs=world_kwargs),
-            card_body(*card, world_kwargs=world_kwargs),
+            card_body(*card, dataset, hub=True, **card_options),
+            card_body(*card, dataset, **card_options),
             private=args.private,
         )
 

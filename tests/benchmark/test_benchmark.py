@@ -449,6 +449,20 @@ def test_a_rerun_with_another_segmentation_refuses(smoke, tmp_path):
     assert made["segmentation"] == "contact" and made["false_contact"] == 0.0
 
 
+def test_a_rerun_with_other_kind_weights_refuses_and_bad_ones_are_named(smoke, tmp_path, capsys):
+    out, command = smoke_copy(smoke, tmp_path)
+    done = subprocess.run([*command, "--kind-weights", "tip=8"], capture_output=True, text=True, cwd=REPO)
+    assert done.returncode == 2 and "another --output" in done.stderr
+    assert "recorded with kind_weights {} (this run: {'tip': 8.0})" in done.stderr
+    assert json.loads((out / "data" / "play.done.json").read_text())["kind_weights"] == {}
+    from plato_lerobot.scripts.plato_benchmark import main
+
+    with pytest.raises(SystemExit):
+        main(["--world", "block3d_flat", "--output", str(tmp_path / "o"), "--kind-weights", "tip=8"])
+    assert "Unknown primitive kind(s) ['tip'] for 'block3d_flat'" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
 @pytest.mark.slow  # ~2 min: a smoke benchmark of PLATO on play segmented without the contact sensor
 def test_smoke_benchmark_segmented_by_motion(tmp_path):
     out = tmp_path / "motion"

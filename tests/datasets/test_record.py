@@ -868,6 +868,7 @@ def test_a_stale_lock_file_from_a_killed_writer_does_not_block_resume(tmp_path):
     [
         (["--action-labels", "carrot"], "--action-labels: recorded 'phase', now 'carrot'"),
         (["--source", "goal-demos"], "--source: recorded 'scripted', now 'goal-demos'"),
+        (["--kind-weights", "tip=8"], "--kind-weights: recorded {}, now {'tip': 8.0}"),
     ],
 )
 def test_resume_with_other_recording_settings_is_refused(tmp_path, other, flag):
@@ -893,6 +894,46 @@ def test_resume_with_other_recording_settings_is_refused(tmp_path, other, flag):
     assert record.recorded_episode_ids(root) == [0], "nothing recorded"
 
 
+def test_kind_weights_are_kept_named_on_the_card_and_held_to_on_resume(tmp_path):
+    root = tmp_path / "play"
+    args = ["--world", "block2d", "--episodes", "2", "--root", str(root), "--repo-id", "local/play"]
+    plato_record.main([*args, "--kind-weights", "tip=8"])
+    assert json.loads((root / "meta" / "plato_recording.json").read_text())["kind_weights"] == {"tip": 8.0}
+    assert "**primitive kind weights:** tip x8" in (root / "README.md").read_text()
+    with pytest.raises(SystemExit, match=r"--kind-weights: recorded \{'tip': 8.0\}, now \{\}"):
+        plato_record.main([*args[:3], "3", *args[4:], "--resume"])
+    assert record.recorded_episode_ids(root) == [0, 1], "nothing recorded"
+
+
+@pytest.mark.parametrize(
+    "weights, message",
+    [
+        (
+            ["tp=8"],
+            "Unknown primitive kind(s) ['tp'] for 'block2d'; its kinds are ['push', 'pull', 'tip', 'side_rotate']",
+        ),
+        (["tip=0"], "Kind weights must be positive finite numbers, got {'tip': 0.0}"),
+        (["tip=nan"], "Kind weights must be positive finite numbers"),
+        (["tip"], "expected KIND=WEIGHT (e.g. tip=8), got 'tip'"),
+    ],
+)
+def test_bad_kind_weights_are_refused_before_recording(tmp_path, capsys, weights, message):
+    root = tmp_path / "play"
+    with pytest.raises(SystemExit):
+        plato_record.parse_args(
+            ["--world", "block2d", "--root", str(root), "--repo-id", "local/x", "--kind-weights", *weights]
+        )
+    assert message in capsys.readouterr().err and not root.exists()
+
+
+def test_kind_weights_are_refused_where_the_world_has_its_own_weights(capsys):
+    with pytest.raises(SystemExit):
+        plato_record.parse_args(
+            ["--world", "mug3d_platforms", "--root", "r", "--repo-id", "local/x", "--kind-weights", "lift=2"]
+        )
+    assert "draws its primitives by the released weights of its own library" in capsys.readouterr().err
+
+
 @pytest.mark.slow  # default suite under 15 minutes on 2 cores; `make test-all` runs it
 def test_workers_keep_the_recording_settings_through_the_merge(tmp_path):
     root = tmp_path / "play"
@@ -906,6 +947,7 @@ def test_workers_keep_the_recording_settings_through_the_merge(tmp_path):
         "yaw_range": None,
         "video": False,
         "fps": F.FPS,
+        "kind_weights": {},
     }
 
 

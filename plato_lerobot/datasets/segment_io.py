@@ -45,6 +45,7 @@ class RawPlay:
     env_state_names: list[str] | None
     contact: np.ndarray | None  # the recorded sensor; None when the dataset has no contact column
     fps: float
+    task: np.ndarray | None = None  # each frame's LeRobot task (the scripted primitive's name), for the summary
 
 
 def arrow_column(dataset: LeRobotDataset, key: str) -> np.ndarray:
@@ -89,7 +90,17 @@ def read_raw_play(dataset: LeRobotDataset, from_motion: bool) -> RawPlay:
         env_state_names=features[OBS_ENV_STATE].get("names"),
         contact=arrow_column(dataset, CONTACT).astype(bool).reshape(-1) if CONTACT in features else None,
         fps=float(dataset.meta.fps),
+        task=frame_tasks(dataset),
     )
+
+
+def frame_tasks(dataset: LeRobotDataset) -> np.ndarray | None:
+    """Each frame's task string (object array), or None for a dataset without LeRobot's task table."""
+    if "task_index" not in dataset.meta.features or dataset.meta.tasks is None:
+        return None
+    names = np.empty(int(dataset.meta.tasks["task_index"].max()) + 1, dtype=object)
+    names[dataset.meta.tasks["task_index"].to_numpy()] = dataset.meta.tasks.index.to_numpy()
+    return names[arrow_column(dataset, "task_index").astype(np.int64)]
 
 
 def tracked_contact(raw: RawPlay, world: str) -> np.ndarray:

@@ -28,8 +28,15 @@ def text_histogram(values: np.ndarray, edges: np.ndarray, width: int = 40) -> li
     ]
 
 
-def summary(result: Segmentation, offsets: np.ndarray, params: SegmentationParams, n_false: int) -> str:
-    """Human-readable account of what the segmentation found."""
+def summary(
+    result: Segmentation,
+    offsets: np.ndarray,
+    params: SegmentationParams,
+    n_false: int,
+    task: np.ndarray | None = None,
+) -> str:
+    """Human-readable account of what the segmentation found; ``task`` (each frame's primitive) adds how
+    the interactions share out among the primitives, and how long each primitive's are."""
     kept = result.interactions
     n_frames, n_episodes = int(offsets[-1]), len(offsets) - 1
     per_episode = np.bincount(kept.episode, minlength=n_episodes)
@@ -64,7 +71,25 @@ def summary(result: Segmentation, offsets: np.ndarray, params: SegmentationParam
         "interaction length histogram (smoothed steps):",
         *text_histogram(kept.length, edges),
     ]
+    if task is not None and len(kept):
+        lines += primitive_shares(task[kept.cs], kept.length)
     return "\n".join(lines)
+
+
+def primitive_shares(primitives: np.ndarray, lengths: np.ndarray) -> list[str]:
+    """One line per primitive (the task at an interaction's first frame): how many, what share, how long.
+
+    A rare primitive is one the policies see little of; the share is what ``plato-record --kind-weights``
+    changes."""
+    lines = ["interactions per primitive (the task at the interaction's first contact frame):"]
+    names, counts = np.unique(primitives.astype(str), return_counts=True)
+    for name, count in sorted(zip(names, counts, strict=True), key=lambda item: -item[1]):
+        own = lengths[primitives.astype(str) == name]
+        lines.append(
+            f"  {name:<22} {count:>5} ({count / len(primitives):5.1%}); length median {np.median(own):.0f}, "
+            f"90th percentile {np.percentile(own, 90):.0f} steps"
+        )
+    return lines
 
 
 def plot_timeline(

@@ -206,7 +206,8 @@ def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, outpu
     total_s = time.perf_counter() - started
     n_frames = int(raw.offsets[-1])
     print(f"plato-segment: {input_repo_id} -> {output_repo_id} at {output}")
-    print(summary(result, raw.offsets, params, n_false))
+    stats_text = summary(result, raw.offsets, params, n_false, raw.task)
+    print(stats_text)
     print(
         f"throughput: transform {n_frames / transform_s:,.0f} frames/s ({transform_s:.3f} s), "
         f"end to end {n_frames / total_s:,.0f} frames/s ({total_s:.1f} s)"
@@ -216,7 +217,6 @@ def run(args: argparse.Namespace, input_repo_id: str, output_repo_id: str, outpu
         plot_timeline(result, raw.contact, raw.offsets, plot_episode, path)
         print(f"timeline of episode {args.plot_timeline} written to {path}")
     world = dataset.meta.robot_type or "unknown"
-    stats_text = summary(result, raw.offsets, params, n_false)
     body = card_body(args, input_repo_id, new, stats_text)
     write_card(new, world, body)
     if args.push_to_hub:

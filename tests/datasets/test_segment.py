@@ -423,6 +423,19 @@ def test_summary_text():
         assert fact in text
 
 
+def test_summary_counts_each_primitives_interactions_and_their_lengths():
+    contact = np.zeros(120, dtype=bool)
+    contact[[*range(5, 9), *range(40, 46), *range(80, 86)]] = True  # runs of 4, 6 and 6 frames, far apart
+    task = np.array(["push"] * 30 + ["tip"] * 90, dtype=object)
+    offsets = np.array([0, 120])
+    result = seg.segment(contact, offsets, PARAMS, np.random.default_rng(0))
+    text = segment_report.summary(result, offsets, PARAMS, n_false=0, task=task)
+    assert "  tip                        2 (66.7%); length median 11, 90th percentile 11 steps" in text, (
+        text
+    )  # smoothed
+    assert "  push                       1 (33.3%); length median 9" in text, text
+
+
 def test_resegmenting_replaces_the_columns(segmented, tmp_path):
     printed = run_cli(
         "--input", segmented["out"], "--input-repo-id", "local/raw_segmented", "--output", tmp_path / "again",

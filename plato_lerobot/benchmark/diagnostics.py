@@ -55,6 +55,18 @@ class RobotAxes:
         return np.linalg.norm(state[..., self.velocity], axis=-1) * self.scale
 
 
+CONTACT_FRAMES = 5  # the robot's speed at contact: the mean over this many first contact frames
+
+
+def contact_speed(speeds: list[float], contacts: list[bool]) -> float | None:
+    """The robot's mean speed over its first ``CONTACT_FRAMES`` frames in contact; None without contact.
+
+    How fast the robot meets the object decides some tasks (a slow push slides a tall block that a
+    fast one tips), and the mean speed over a whole episode hides it."""
+    touching = [speed for speed, contact in zip(speeds, contacts, strict=True) if contact][:CONTACT_FRAMES]
+    return float(np.mean(touching)) if touching else None
+
+
 def load_policy(checkpoint: str):
     """Policy and LeRobot processors of a checkpoint (type read from its config.json)."""
     from lerobot.configs.policies import PreTrainedConfig
@@ -175,7 +187,7 @@ def rollout(
     policy.reset()
     if plan is not None:
         policy.fix_plan(plan)
-    success, speeds, first = False, [], None
+    success, speeds, contacts, first = False, [], [], None
     while True:
         with torch.no_grad():
             action = postprocess(policy.select_action(preprocess(to_policy(obs))))[0].numpy()
@@ -188,14 +200,22 @@ def rollout(
             }
         obs, _, terminated, truncated, info = env.step(action)
         speeds.append(float(axes.speed(obs[F.ENV_AGENT_POS])))
+        contacts.append(bool(info[F.INFO_CONTACT]))
         success = success or bool(info[F.INFO_IS_SUCCESS])
         if terminated or truncated:
             env.close()
-            return {"success": success, "speed": float(np.mean(speeds)), **first}
+            return {
+                "success": success,
+                "speed": float(np.mean(speeds)),
+                "contact_speed": contact_speed(speeds, contacts),
+                **first,
+            }
 
 
-def demo_speed(axes: RobotAxes, observations: list[dict]) -> float:
-    return float(np.mean([axes.speed(obs[F.ENV_AGENT_POS]) for obs in observations[1:]]))
+def demo_speeds(axes: RobotAxes, observations: list[dict], contacts: np.ndarray) -> dict:
+    """The goal demo's mean robot speed and its speed at contact, as ``rollout`` measures the policy's."""
+    speeds = [float(axes.speed(obs[F.ENV_AGENT_POS])) for obs in observations[1:]]
+    return {"demo_speed": float(np.mean(speeds)), "demo_contact_speed": contact_speed(speeds, list(contacts))}
 
 
 def diagnose(axes: RobotAxes, checkpoint: str, loaded, tasks: list[str], episodes: int, seed: int = 200_000) -> dict:
@@ -210,7 +230,7 @@ def diagnose(axes: RobotAxes, checkpoint: str, loaded, tasks: list[str], episode
             observations, _, contacts = demo_states(axes, task, episode_seed)
             row = {
                 "prior": rollout(axes, policy, preprocess, postprocess, task, episode_seed),
-                "demo_speed": demo_speed(axes, observations),
+                **demo_speeds(axes, observations, contacts),
             }
             if latent:
                 plan = posterior_plan(policy, preprocess, observations, contacts)
@@ -227,12 +247,22 @@ def diagnose(axes: RobotAxes, checkpoint: str, loaded, tasks: list[str], episode
     }
 
 
+def mean_of_measured(values: list[float | None]) -> float | None:
+    """The mean over the episodes that have the value (a speed at contact needs a contact); None if none has."""
+    measured = [value for value in values if value is not None]
+    return float(np.mean(measured)) if measured else None
+
+
 def summarise(rows: list[dict]) -> dict:
-    summary = {"demo_speed": float(np.mean([r["demo_speed"] for r in rows]))}
+    summary = {key: mean_of_measured([r[key] for r in rows]) for key in ("demo_speed", "demo_contact_speed")}
     for source in ("prior", "posterior"):
         if source in rows[0]:
-            summary[source] = {key: float(np.mean([r[source][key] for r in rows])) for key in rows[0][source]}
+            summary[source] = {key: mean_of_measured([r[source][key] for r in rows]) for key in rows[0][source]}
     return summary
+
+
+def speed_text(speed: float | None) -> str:
+    return "no contact" if speed is None else f"{speed:.1f}"
 
 
 def print_report(report: dict) -> None:
@@ -245,6 +275,7 @@ def print_report(report: dict) -> None:
     )
     print(
         header + f"  1st waypoint: err / from robot / demo's from robot ({unit})  robot speed / demo speed ({unit}/s)"
+        "  at contact / demo's"
     )
     for task, row in tasks.items():
         line = f"{task:<15} {row['prior']['success']:>13.0%}"
@@ -256,6 +287,7 @@ def print_report(report: dict) -> None:
             f"{p['demo_first_waypoint_from_robot']:.1f}"
         )
         line += f"  {waypoint:>52}  {p['speed']:>15.1f} / {row['demo_speed']:.1f}"
+        line += f"  {speed_text(p['contact_speed']):>10} / {speed_text(row['demo_contact_speed'])}"
         print(line)
     mean = {
         source: np.mean([row[source]["success"] for row in tasks.values()])

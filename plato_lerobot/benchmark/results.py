@@ -108,8 +108,11 @@ def summarise_diagnoses(reports: list[dict]) -> dict | None:
     if not reports:
         return None
 
-    def average(source: str, key: str) -> float | None:
-        values = [row[source][key] for report in reports for row in report["tasks"].values() if source in row]
+    def average(source: str | None, key: str) -> float | None:
+        """Over seeds and tasks; a task without the value (no contact in any episode) is left out."""
+        rows = [row for report in reports for row in report["tasks"].values()]
+        values = [(row[source] if source else row).get(key) for row in rows if source is None or source in row]
+        values = [value for value in values if value is not None]
         return float(np.mean(values)) if values else None
 
     prior, posterior = average("prior", "success"), average("posterior", "success")
@@ -120,7 +123,9 @@ def summarise_diagnoses(reports: list[dict]) -> dict | None:
         "posterior_success": None if posterior is None else 100.0 * posterior,
         "robot_speed": average("prior", "speed"),
         "unit": reports[0].get("distance_unit", "px"),
-        "demo_speed": float(np.mean([row["demo_speed"] for r in reports for row in r["tasks"].values()])),
+        "demo_speed": average(None, "demo_speed"),
+        "robot_contact_speed": average("prior", "contact_speed"),
+        "demo_contact_speed": average(None, "demo_contact_speed"),
     }
 
 
@@ -182,18 +187,22 @@ def markdown(results: dict) -> str:
             f"`plato-diagnose`, {first['episodes_per_task']} episodes per task and seed, averaged over tasks "
             "and seeds: success with the prior's z (what `lerobot-eval` measures, on other start states) and "
             "with the posterior's z of the goal demo's interaction (a gap: a weak prior); the mean speed of "
-            "the robot (Block2D's ego, the Panda's end-effector) in the rollouts against the goal demos'.",
+            "the robot (Block2D's ego, the Panda's end-effector) in the rollouts against the goal demos', over "
+            "the episode and over its first 5 frames in contact with the object.",
             "",
             f"| method | success, prior z (%) | success, posterior z (%) | robot speed ({first['unit']}/s) | "
-            f"goal demos ({first['unit']}/s) |",
-            "|---|---|---|---|---|",
+            f"goal demos ({first['unit']}/s) | robot at contact | goal demos at contact |",
+            "|---|---|---|---|---|---|---|",
         ]
         for row in diagnosed:
             d = row["diagnose"]
-            posterior = "-" if d["posterior_success"] is None else f"{d['posterior_success']:.1f}"
+            posterior, at_contact, demo_at_contact = (
+                "-" if d.get(key) is None else f"{d[key]:.1f}"
+                for key in ("posterior_success", "robot_contact_speed", "demo_contact_speed")
+            )
             lines.append(
                 f"| {row['name']} | {d['prior_success']:.1f} | {posterior} | {d['robot_speed']:.1f} | "
-                f"{d['demo_speed']:.1f} |"
+                f"{d['demo_speed']:.1f} | {at_contact} | {demo_at_contact} |"
             )
     if copy_l1 is not None:
         lines += [

@@ -194,8 +194,10 @@ def test_diagnose_reports_prior_and_posterior_rollouts(smoke, tmp_path):
     assert all(row["frames"] > 0 and row["policy_error"] >= 0.0 for row in fit.values())
     for row in report["tasks"].values():
         assert row["demo_speed"] > 10.0  # goal demos move
+        assert row["demo_contact_speed"] > 10.0  # and touch the object moving
         for source in ("prior", "posterior"):
             assert 0.0 <= row[source]["success"] <= 1.0 and row[source]["speed"] >= 0.0
+            assert row[source]["contact_speed"] is None or row[source]["contact_speed"] >= 0.0
             assert row[source]["demo_first_waypoint_from_robot"] > 5.0  # a reach target, not the ego itself
 
 
@@ -274,6 +276,29 @@ def test_tsne_separates_clusters():
     np.fill_diagonal(distances, np.inf)
     purity = (labels[np.argsort(distances, axis=1)[:, :5]] == labels[:, None]).mean()
     assert purity >= 0.95 and min(gaps) > 2 * spread
+
+
+def test_speed_at_contact_is_over_the_first_contact_frames_and_absent_without_contact():
+    from plato_lerobot.benchmark.diagnostics import contact_speed, summarise
+    from plato_lerobot.benchmark.results import summarise_diagnoses
+
+    speeds, contacts = [1, 2, 3, 4, 5, 6, 7], [False, True, True, False, True, True, True]
+    assert contact_speed(speeds, contacts) == pytest.approx(4.6)  # frames 2, 3, 5, 6, 7
+    assert contact_speed(speeds, [False] * 7) is None
+    touched = {"success": 1.0, "speed": 2.0, "contact_speed": 30.0}
+    missed = {"success": 0.0, "speed": 4.0, "contact_speed": None}
+    rows = [
+        {"prior": touched, "demo_speed": 5.0, "demo_contact_speed": 50.0},
+        {"prior": missed, "demo_speed": 7.0, "demo_contact_speed": 70.0},
+    ]
+    task = summarise(rows)
+    assert (
+        task["prior"]["contact_speed"] == 30.0 and task["prior"]["speed"] == 3.0 and task["demo_contact_speed"] == 60.0
+    )
+    never = summarise([{"prior": missed, "demo_speed": 5.0, "demo_contact_speed": 50.0}])
+    assert never["prior"]["contact_speed"] is None
+    report = {"seed": 0, "episodes_per_task": 2, "distance_unit": "px", "tasks": {"push": task, "tip": never}}
+    assert summarise_diagnoses([report])["robot_contact_speed"] == 30.0  # the task without a contact left out
 
 
 def test_mean_se_and_eval_parsing():

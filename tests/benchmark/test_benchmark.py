@@ -603,3 +603,28 @@ def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tm
     process.communicate(timeout=60)
     gone, alive = psutil.wait_procs([trainer], timeout=30)
     assert not alive, "lerobot-train outlived a SIGKILL of the benchmark (an orphan)"
+
+
+def test_rotation_failures_sorts_the_shipped_3d_platos_rotations(tmp_path):
+    """benchmarks/rotation_failures.py on the shipped Block3D-Flat PLATO: one episode per rotation task."""
+    out = tmp_path / "rotations.json"
+    run(
+        [
+            sys.executable,
+            "benchmarks/rotation_failures.py",
+            "pretrained/block3d_flat/plato",
+            "--episodes",
+            "1",
+            "--out",
+            out,
+        ]
+    )
+    report = json.loads(out.read_text())
+    assert sorted(report["summary"]) == ["rotate_neg", "rotate_pos"]
+    for row in report["episodes"]:
+        turned_against = np.sign(row["object_turn_deg"]) != np.sign(row["goal_turn_deg"])
+        assert row["wrong_way"] == bool(turned_against and abs(row["object_turn_deg"]) > 15), row
+        assert (row["goal_turn_deg"] > 0) == (row["task"] == "rotate_pos"), row  # the goal turns the named way
+    for task, summary in report["summary"].items():
+        failed = [row for row in report["episodes"] if row["task"] == task and not row["success"]]
+        assert summary["episodes"] == 1 and summary["failures_wrong_way"] == sum(row["wrong_way"] for row in failed)

@@ -10,7 +10,8 @@ world: distances in px in Block2D, in mm in the Panda worlds, where "the robot" 
   policy predicts its own position at a start at rest, where the demo's first target (object +
   offset) is far away;
 * the mean robot speed of the rollouts next to the goal demos': a policy that barely moves shows
-  here first;
+  here first; and its speed over the first 5 frames in contact with the object: a push that meets a
+  tall Block2D block at half the demos' speed slides it instead of tipping it;
 
 and, from the dataset, the normalised L1 of the "copy" baseline (the previous action held), the
 floor a learned policy's training L1 must beat by a wide margin to have learned anything but

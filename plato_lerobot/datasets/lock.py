@@ -1,4 +1,4 @@
-"""One writer per dataset root: an OS lock held for a writer's whole lifetime.
+"""One writer per dataset root (or benchmark folder): an OS lock held for a writer's whole lifetime.
 
 ``--resume`` repairs a killed recording's open files, so a second ``plato-record --resume`` started
 while the first one still runs would "repair" (delete) the live recording's episodes. Every writer
@@ -6,7 +6,8 @@ of a root (``plato-record``, fresh or resumed, and ``plato-segment`` on its outp
 ``flock`` on ``<root>.lock`` beside the dataset (next to ``<root>.shards``, outside the folder LeRobot
 creates). The kernel drops a ``flock`` when its holder dies, however it dies, so a stale lock file
 left by a SIGKILL never blocks the ``--resume`` that repairs it. The file holds the holder's PID,
-only to name it in the refusal.
+only to name it in the refusal. ``plato-benchmark`` holds the same lock on its ``--output`` folder: two
+benchmarks in one folder would train, evaluate and write results.json over each other's stages.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ def holder_pid(path: Path) -> str:
         return "unknown"
 
 
-def _open_locked(path: Path, what: str) -> int:
+def _open_locked(path: Path, what: str, keeps: str) -> int:
     """Open and ``flock`` the lock file; retry when the file was replaced between open and lock."""
     while True:
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
@@ -44,7 +45,7 @@ def _open_locked(path: Path, what: str) -> int:
             os.close(fd)
             raise DatasetLockedError(
                 f"{path.with_suffix('')} is being written by another process (PID {holder_pid(path)}, lock {path}); "
-                f"wait for it to finish or stop it (Ctrl-C keeps its finished episodes), then {what}."
+                f"wait for it to finish or stop it (Ctrl-C keeps {keeps}), then {what}."
             ) from None
         # A holder that released and removed the file between our open and our flock leaves us holding
         # a lock nobody else can see: take the lock of the file that is there now instead.
@@ -57,11 +58,16 @@ def _open_locked(path: Path, what: str) -> int:
 
 
 @contextlib.contextmanager
-def writer_lock(root: Path, what: str = "rerun the same command") -> Iterator[Path]:
-    """Hold the root's writer lock for the ``with`` block; refuse at once if a live process holds it."""
+def writer_lock(
+    root: Path, what: str = "rerun the same command", keeps: str = "its finished episodes"
+) -> Iterator[Path]:
+    """Hold the root's writer lock for the ``with`` block; refuse at once if a live process holds it.
+
+    ``what`` is the refusal's fix ("rerun with --resume"), ``keeps`` what Ctrl-C of the holder keeps.
+    """
     path = lock_path(root)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd = _open_locked(path, what)
+    fd = _open_locked(path, what, keeps)
     try:
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
@@ -72,10 +78,10 @@ def writer_lock(root: Path, what: str = "rerun the same command") -> Iterator[Pa
         os.close(fd)
 
 
-def ensure_not_being_written(root: Path, what: str) -> None:
+def ensure_not_being_written(root: Path, what: str, keeps: str = "its finished episodes") -> None:
     """Refuse to read a root that a live writer holds (a recording in progress is not a dataset yet)."""
     path = lock_path(root)
     if not path.exists():
         return
-    with writer_lock(root, what):
+    with writer_lock(root, what, keeps):
         pass

@@ -13,7 +13,8 @@ interactions false (the paper's robustness ablation); --kind-weights tip=8 recor
 primitive 8 times as often (plato-record --kind-weights). Rerunning the same command skips every
 finished stage (data, each training, each evaluation) and resumes an interrupted training. A rerun with
 other settings refuses, naming each difference: use another --output, or --redo train|eval|diagnose.
-Ctrl-C stops every running command; rerun the same command to resume.
+Ctrl-C stops every running command; rerun the same command to resume. One benchmark at a time per
+--output: a second one refuses, naming the PID that runs there (the lock <output>.lock, beside the folder).
 """
 
 from __future__ import annotations
@@ -43,11 +44,14 @@ from plato_lerobot.benchmark.runner import (
     stop_children,
     write_json,
 )
+from plato_lerobot.datasets.lock import DatasetLockedError, ensure_not_being_written, writer_lock
 from plato_lerobot.play.demonstrator import check_kind_weights
 from plato_lerobot.scripts.arguments import kind_weight
 from plato_lerobot.worlds.registry import WORLDS, primitive_library
 
 HELDOUT_SEED = 10_000
+BUSY_FIX = "rerun the same command to resume it"  # the refusal when another benchmark runs in --output
+BUSY_KEEPS = "its finished stages"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -175,6 +179,8 @@ def world_tasks(world: str) -> list[str]:
 
 
 def detach(argv: list[str], output: Path) -> None:
+    """Run this command in a new session; refuse here, not in the log, when a benchmark runs in ``output``."""
+    ensure_not_being_written(output, BUSY_FIX, BUSY_KEEPS)
     output.mkdir(parents=True, exist_ok=True)
     log = output / "benchmark.log"
     rest = [a for a in argv if a != "--background"]
@@ -294,9 +300,6 @@ def print_summary(outcome: dict) -> None:
 def main(argv: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    if args.background:
-        detach(argv, args.output)
-        return
     preset = resolve_preset(args)
     if idle := [m for m, _ in preset.method_steps if m not in preset.methods]:
         build_parser().error(
@@ -309,15 +312,22 @@ def main(argv: list[str] | None = None) -> None:
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda signum, _frame: stop_children(signum))
     try:
-        outcome = run_benchmark(
-            args.world,
-            preset,
-            args.output,
-            jobs=args.jobs,
-            tsne=not args.no_tsne,
-            quiet=args.quiet,
-            redo=tuple(args.redo),
-        )
+        if args.background:
+            detach(argv, args.output)
+            return
+        with writer_lock(args.output, BUSY_FIX, BUSY_KEEPS):  # two benchmarks in one folder overwrite each other
+            outcome = run_benchmark(
+                args.world,
+                preset,
+                args.output,
+                jobs=args.jobs,
+                tsne=not args.no_tsne,
+                quiet=args.quiet,
+                redo=tuple(args.redo),
+            )
+    except DatasetLockedError as error:
+        print(f"plato-benchmark: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
     except Interrupted:
         print(
             "\nplato-benchmark interrupted: the running commands were stopped, every finished stage is kept; "

@@ -439,6 +439,23 @@ def test_budgets_of_nothing_are_refused_when_parsed(flag, tmp_path, capsys):
     assert not (tmp_path / "b").exists()
 
 
+@pytest.mark.parametrize("background", [False, True])
+def test_a_second_benchmark_in_one_output_refuses_naming_the_pid(background, tmp_path, capsys):
+    """Two benchmarks in one --output trained, evaluated and wrote results over each other's stages."""
+    from plato_lerobot.datasets.lock import writer_lock
+    from plato_lerobot.scripts import plato_benchmark as cli
+
+    out = tmp_path / "bench"
+    with writer_lock(out):  # this test's process stands for a benchmark running there
+        with pytest.raises(SystemExit) as exit_:
+            cli.main(["--preset", "smoke", "--output", str(out), *(["--background"] if background else [])])
+        message = capsys.readouterr().err
+    assert exit_.value.code == 2, message
+    assert f"{out.resolve()} is being written by another process (PID {os.getpid()}, lock " in message
+    assert "Ctrl-C keeps its finished stages), then rerun the same command to resume it." in message
+    assert not out.exists(), "nothing written, no benchmark.log, no process detached"
+
+
 def smoke_copy(smoke, tmp_path) -> tuple[Path, list[str]]:
     out = tmp_path / "copy"
     shutil.copytree(smoke[0], out)
@@ -599,6 +616,11 @@ def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tm
 
     process, trainer = start_benchmark_until_training(out)  # the rerun keeps the recorded play
     benchmarks_started.append(process)
+    second = subprocess.run(
+        [*benchmark_command(), "--preset", "smoke", "--output", str(out)], capture_output=True, text=True, cwd=REPO
+    )
+    assert second.returncode == 2 and f"another process (PID {process.pid}," in second.stderr, second.stderr[-3000:]
+    assert trainer.is_running(), "the refused benchmark left the running one alone"
     process.kill()
     process.communicate(timeout=60)
     gone, alive = psutil.wait_procs([trainer], timeout=30)

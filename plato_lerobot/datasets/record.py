@@ -14,7 +14,7 @@ import contextlib
 import shutil
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -228,8 +228,12 @@ def record_shard(
     close_every: float = 60.0,
     world_kwargs: dict | None = None,
     settings: dict | None = None,
+    on_episode: Callable[[RecordingStats], None] | None = None,
 ) -> RecordingStats:
     """Record ``episode_ids`` (episode i plays with seed ``seed + i``) into the dataset at ``root``.
+
+    ``on_episode`` gets each saved episode's stats (a parallel worker reports them to the parent's
+    progress bar, since its own is off).
 
     Ctrl-C or SIGTERM stops it cleanly: the episode in progress is dropped, the rest is saved and
     the returned stats name the signal. The files are closed every ``close_every`` seconds, so a
@@ -263,7 +267,10 @@ def record_shard(
                         break
                     continue
                 sink.save_episode(episode)
-                stats.add(RecordingStats(1, frames, runs, primitives))
+                saved = RecordingStats(1, frames, runs, primitives)
+                stats.add(saved)
+                if on_episode is not None:
+                    on_episode(saved)
                 bar.update(frames if frame_budget else 1)
                 bar.set_postfix(frames=stats.frames, interactions=stats.interactions)
                 if source == "keyboard" and player.quit:

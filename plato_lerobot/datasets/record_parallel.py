@@ -26,7 +26,8 @@ def _record_worker(kwargs: dict, queue, parent_pid: int) -> None:
     quiet_missing_ffmpeg()  # a spawned process starts with fresh logging
     try:
         with writer_lock(kwargs["root"]):  # held until this shard's files are closed, even if the parent died
-            queue.put(("ok", kwargs["root"], record_shard(progress=False, **kwargs)))
+            report = lambda saved: queue.put(("episode", kwargs["root"], saved))  # noqa: E731
+            queue.put(("ok", kwargs["root"], record_shard(progress=False, on_episode=report, **kwargs)))
     except BaseException as error:  # noqa: BLE001  (reported to the parent, which decides)
         queue.put(("error", kwargs["root"], repr(error)))
 
@@ -60,7 +61,7 @@ def record_parallel(
         process = context.Process(target=_record_worker, args=(shard_kwargs, queue, os.getpid()))
         process.start()
         processes.append(process)
-    errors = collect_shard_results(processes, queue, stats)
+    errors = collect_shard_results(processes, queue, stats, frame_budget or len(episode_ids), bool(frame_budget))
     with stop_signals_as_flag():  # the merge replaces root: it must not stop halfway
         merge_shards(root, repo_id, [shard_root / f"shard-{w}" for w in range(workers)], errors)
     if errors:
@@ -68,11 +69,14 @@ def record_parallel(
     return stats
 
 
-def collect_shard_results(processes, queue, stats: RecordingStats) -> list[str]:
-    """Wait for every worker (forwarding Ctrl-C / SIGTERM to them); add up their stats, return their errors."""
-    errors, pending = [], len(processes)
+def collect_shard_results(processes, queue, stats: RecordingStats, total: int, in_frames: bool) -> list[str]:
+    """Wait for every worker (forwarding Ctrl-C / SIGTERM to them); add up their stats, return their errors.
+
+    The bar counts the workers' saved episodes as they report them (``total`` frames, or episodes
+    without a frame budget), so a two-hour recording shows its progress, not 0 of 2 shards."""
+    errors, pending, saved = [], len(processes), RecordingStats()
     with (
-        tqdm(total=pending, desc=f"recording in {pending} processes", unit="shard") as bar,
+        tqdm(total=total, desc=f"recording in {pending} processes", unit="frame" if in_frames else "episode") as bar,
         stop_signals_as_flag() as stop_requested,
     ):
         while pending:
@@ -86,12 +90,16 @@ def collect_shard_results(processes, queue, stats: RecordingStats) -> list[str]:
                     errors.append(f"{pending} worker(s) exited without reporting (killed?)")
                     break
                 continue
+            if status == "episode":
+                saved.add(result)
+                bar.update(result.frames if in_frames else 1)
+                bar.set_postfix(frames=saved.frames, interactions=saved.interactions, shards_left=pending)
+                continue
             pending -= 1
             if status == "ok":
                 stats.add(result)
             else:
                 errors.append(f"{shard.name}: {result}")
-            bar.update()
     for process in processes:
         process.join()
     return errors

@@ -95,11 +95,15 @@ def test_lerobot_reads_the_metadata_with_its_own_cli(tmp_path):
     assert "2" in result.stdout
 
 
-def test_recording_is_deterministic_and_workers_merge_with_lerobot_aggregation(tmp_path):
+def test_recording_is_deterministic_and_workers_merge_with_lerobot_aggregation(tmp_path, capsys):
     serial, parallel = tmp_path / "serial", tmp_path / "parallel"
     args = ["--world", "block2d", "--episodes", "4", "--repo-id", "local/play", "--seed", "7"]
     plato_record.main([*args, "--root", str(serial)])
+    capsys.readouterr()
     plato_record.main([*args, "--root", str(parallel), "--workers", "2"])
+    # The parent's bar counts the episodes its workers report, not the two shards.
+    bar = capsys.readouterr().err.replace("\r", "\n").splitlines()
+    assert any(line.startswith("recording in 2 processes: 100%|") and " 4/4 [" in line for line in bar), bar
     a, b = load(serial), load(parallel)
     assert a.meta.total_episodes == b.meta.total_episodes == 4
     # Workers record episodes 0,2 and 1,3; the merge keeps them as a set of identical episodes.

@@ -152,7 +152,7 @@ def test_the_example_loads_the_shipped_plato_with_no_arguments(tmp_path):
     assert (tmp_path / "prior_latents.png").read_bytes()[:8] == PNG
 
 
-@pytest.mark.parametrize("world", ["block2d", "block3d_flat"])
+@pytest.mark.parametrize("world", ["block2d", "block3d_flat", "block3d_platforms"])
 def test_shipped_checkpoints_are_small_and_say_how_they_score(world):
     folder = REPO / "pretrained" / world / "plato"
     names = {path.name for path in folder.iterdir()}
@@ -627,22 +627,24 @@ def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tm
     assert not alive, "lerobot-train outlived a SIGKILL of the benchmark (an orphan)"
 
 
-def test_rotation_failures_sorts_the_shipped_3d_platos_rotations(tmp_path):
-    """benchmarks/rotation_failures.py on the shipped Block3D-Flat PLATO: one episode per rotation task."""
-    out = tmp_path / "rotations.json"
-    run(
-        [
-            sys.executable,
-            "benchmarks/rotation_failures.py",
-            "pretrained/block3d_flat/plato",
-            "--episodes",
-            "1",
-            "--out",
-            out,
-        ]
-    )
+def grasp_failures(tmp_path, checkpoint: str, world: str, *tasks: str) -> dict:
+    """benchmarks/grasp_failures.py on a shipped checkpoint, one episode per task; its JSON report."""
+    out = tmp_path / f"{world}.json"
+    run([sys.executable, "benchmarks/grasp_failures.py", checkpoint, "--world", world, "--episodes", "1",
+         "--tasks", *tasks, "--out", out])  # fmt: skip
     report = json.loads(out.read_text())
-    assert sorted(report["summary"]) == ["rotate_neg", "rotate_pos"]
+    assert sorted(report["summary"]) == sorted(tasks)
+    for row in report["episodes"]:
+        error = row["grasp_axis_error_deg"]
+        assert (error is None) == (not row["closed_at_object"]) and (error is None or -45 <= error < 45), row
+        # The measures read the scripted grasp as it is: square to a face, holding still while it closes.
+        assert row["demo_grasp_axis_error_deg"] is not None and abs(row["demo_grasp_axis_error_deg"]) < 5, row
+        assert row["demo_drift_while_closing_mm"] < 5, row
+    return report
+
+
+def test_grasp_failures_sorts_the_shipped_3d_platos_rotations(tmp_path):
+    report = grasp_failures(tmp_path, "pretrained/block3d_flat/plato", "block3d_flat", "rotate_pos", "rotate_neg")
     for row in report["episodes"]:
         turned_against = np.sign(row["object_turn_deg"]) != np.sign(row["goal_turn_deg"])
         assert row["wrong_way"] == bool(turned_against and abs(row["object_turn_deg"]) > 15), row
@@ -650,3 +652,27 @@ def test_rotation_failures_sorts_the_shipped_3d_platos_rotations(tmp_path):
     for task, summary in report["summary"].items():
         failed = [row for row in report["episodes"] if row["task"] == task and not row["success"]]
         assert summary["episodes"] == 1 and summary["failures_wrong_way"] == sum(row["wrong_way"] for row in failed)
+
+
+def test_grasp_failures_sorts_the_shipped_platforms_platos_lifts(tmp_path):
+    report = grasp_failures(tmp_path, "pretrained/block3d_platforms/plato", "block3d_platforms", "lift_left")
+    (row,) = report["episodes"]
+    assert row["max_rise_mm"] >= 0 and row["final_error_mm"] >= 0 and "wrong_way" not in row
+    lifted = row["max_rise_mm"] >= 20
+    summary = report["summary"]["lift_left"]
+    assert summary["failures_lifted_but_missed"] == int(lifted and not row["success"])
+    assert summary["failures_never_lifted"] == int(not lifted and not row["success"])
+
+
+def test_grasp_axis_error_is_the_turn_to_the_nearest_face():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("grasp_failures", REPO / "benchmarks" / "grasp_failures.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    error = module.grasp_axis_error_degrees
+    assert error(np.radians(10), 0.0) == pytest.approx(10)
+    assert error(np.radians(100), 0.0) == pytest.approx(10)  # the other face, 90 degrees on
+    assert error(np.radians(-170), 0.0) == pytest.approx(10)  # the hand is symmetric
+    assert error(np.radians(30), np.radians(-50)) == pytest.approx(-10)
+    assert error(np.radians(45), 0.0) == pytest.approx(-45)  # halfway between the two faces

@@ -18,10 +18,11 @@ import plato_lerobot  # noqa: F401  (registers the gym ids)
 from plato_lerobot.play.demonstrator import ScriptedPlay
 from plato_lerobot.worlds import WORLDS
 
-# A pair holds the digest computed on the Intel Xeon machines the worlds were built on, then the one an AMD EPYC
-# machine (no AVX-512, pybullet compiled there) computes for the same code: contact physics amplifies the last
-# bits of floating-point arithmetic, so some rollouts differ between machine kinds (docs/benchmark.md,
-# "Reproducing a table"). A code change gives a digest that is neither.
+# A tuple holds the digest computed on the Intel Xeon machines the worlds were built on, then the ones AMD EPYC
+# machines compute for the same code (pybullet compiled on each): first one without AVX-512, then, where it
+# differs again, one with it (numpy's and OpenBLAS's kernels are chosen by the CPU). Contact physics amplifies
+# the last bits of floating-point arithmetic, so some rollouts differ between machine kinds (docs/benchmark.md,
+# "Reproducing a table"). A code change gives a digest that is none of them.
 GOAL_DIGESTS = {  # (world, task) at seed 0 -> sha256 prefix of goal demo, reset obs and every replayed step
     ("block2d", "push_left"): "0ae1e9e644177568",
     ("block2d", "push_right"): ("dacb026cd46a1f93", "77dff94f831c4a1a"),
@@ -31,7 +32,7 @@ GOAL_DIGESTS = {  # (world, task) at seed 0 -> sha256 prefix of goal demo, reset
     ("block2d", "tip"): "7452d7ddf66e8f48",
     ("block2d", "side_rotate"): ("d56981b80fcd31dc", "6adaad5545489cdd"),
     ("block3d_flat", "rotate_pos"): ("042532219adaf01d", "d4dfebbf1593357b"),
-    ("block3d_platforms", "lift_left"): ("c3d45e2af1345bfc", "e12ed18f85fcc831"),
+    ("block3d_platforms", "lift_left"): ("c3d45e2af1345bfc", "e12ed18f85fcc831", "09a4edb27e67fde3"),
     ("mug3d_platforms", "rotate_pos"): ("11c4bfadc3062bd3", "35b8fa9aa8c19bd2"),  # recorded when the world was added
 }
 PLAY_DIGESTS = {

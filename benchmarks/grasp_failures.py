@@ -12,9 +12,10 @@ gripper nearly closed, so a close command alone says nothing); the gripper's yaw
 nearest of the box's two grasp axes at that grasp (0: square to a face; 45
 degrees: halfway between the two, where a decoder that blends the play's two grasp yaws lands;
 boxes only); how far the end-effector strays sideways while the fingers close (the scripted grasp
-holds still until both pads touch); and the gripper's yaw change while commanded closed. Rotations add the object's yaw change
-against the goal's (wrapped to +-180 degrees); lifts how high the object rose and how far from the
-goal it ended. ``plato-diagnose``'s success rates do not tell these faults apart.
+holds still until both pads touch); and the gripper's yaw change while commanded closed.
+Rotations add the object's yaw change against the goal's (wrapped to +-180 degrees); lifts how
+high the object rose and how far from the goal it ended. ``plato-diagnose``'s success rates do
+not tell these faults apart.
 """
 
 from __future__ import annotations
@@ -31,6 +32,8 @@ from tqdm import tqdm
 import plato_lerobot  # noqa: F401  registers the worlds and policies
 from plato_lerobot import features as F
 from plato_lerobot.benchmark.diagnostics import load_policy, to_policy
+from plato_lerobot.policies.common.checkpoint_check import inspect_checkpoint
+from plato_lerobot.scripts.arguments import positive
 from plato_lerobot.worlds.registry import WORLDS
 
 CLOSED = 128  # gripper command above which the hand is closing (0 open .. 255 closed)
@@ -130,10 +133,11 @@ def closing_drift_mm(ee_xy: list[np.ndarray], close_step: int | None, both_pads_
     return round(1000 * max((float(np.linalg.norm(xy - ee_xy[close_step])) for xy in window), default=0.0), 1)
 
 
-def rollout(world: str, task: str, seed: int, policy, preprocess, postprocess) -> dict:
-    """The policy's episode (prior z, as lerobot-eval), and the goal demo replayed from the same start."""
+def rollout(env, world: str, task: str, seed: int, policy, preprocess, postprocess) -> dict:
+    """The policy's episode (prior z, as lerobot-eval), and the goal demo replayed from the same start.
+
+    ``env`` is the world in ``task`` mode; a reset with a seed rebuilds it, so one env serves every seed."""
     at = layout(world)
-    env = gym.make(WORLDS[world].gym_id, task=task, render_mode=None, disable_env_checker=True)
     obs, _ = env.reset(seed=seed)
     policy.reset()
     start, goal = obs[F.ENV_ENVIRONMENT_STATE].copy(), obs[F.ENV_GOAL].copy()
@@ -146,7 +150,6 @@ def rollout(world: str, task: str, seed: int, policy, preprocess, postprocess) -
     obs, _ = env.reset(seed=seed)  # the same start and goal
     demo_actions = iter(env.unwrapped.goal_demo)
     demo = trace(env, obs, lambda obs: next(demo_actions, None), world)
-    env.close()
     final = mine.pop("final")
     row = {"task": task, "seed": seed, **{k: v for k, v in mine.items() if k != "max_rise"}}
     row["demo_drift_while_closing_mm"] = demo["drift_while_closing_mm"]
@@ -214,19 +217,28 @@ def main() -> None:
     parser.add_argument("checkpoint", help="a pretrained_model folder")
     grasping = [name for name, spec in WORLDS.items() if any(t.startswith(GRASP_KINDS) for t in spec.tasks())]
     parser.add_argument("--world", default="block3d_flat", choices=grasping)
-    parser.add_argument("--episodes", type=int, default=10, help="episodes per grasping task")
+    parser.add_argument("--episodes", type=positive(int), default=10, help="episodes per grasping task")
     parser.add_argument("--tasks", nargs="+", help="default: every grasping task of the world")
     parser.add_argument("--out", type=Path, help="JSON with every episode and the summary")
     args = parser.parse_args()
-    torch.set_num_threads(1)
-    policy, preprocess, postprocess = load_policy(args.checkpoint)
     tasks = [task for task in WORLDS[args.world].tasks() if task.startswith(GRASP_KINDS)]
     if args.tasks:
         if unknown := sorted(set(args.tasks) - set(tasks)):
             parser.error(f"{unknown} are not grasping tasks of {args.world}; those are {tasks}")
         tasks = [task for task in tasks if task in args.tasks]
-    jobs = [(task, 100_000 + episode) for task in tasks for episode in range(args.episodes)]
-    rows = [rollout(args.world, task, seed, policy, preprocess, postprocess) for task, seed in tqdm(jobs, "rollouts")]
+    checked = inspect_checkpoint(args.checkpoint, world=args.world)  # read as data, before anything of it runs
+    if not checked.ok:
+        parser.error(f"{args.checkpoint}: " + "; ".join(checked.problems))
+    torch.set_num_threads(1)
+    policy, preprocess, postprocess = load_policy(args.checkpoint)
+    rows, bar = [], tqdm(total=len(tasks) * args.episodes, desc="rollouts")
+    for task in tasks:
+        env = gym.make(WORLDS[args.world].gym_id, task=task, render_mode=None, disable_env_checker=True)
+        for episode in range(args.episodes):
+            rows.append(rollout(env, args.world, task, 100_000 + episode, policy, preprocess, postprocess))
+            bar.update()
+        env.close()
+    bar.close()
     summary = summarise(rows)
     for task, line in summary.items():
         print(f"{task}: {line}")

@@ -25,3 +25,19 @@ def kind_weight(text: str) -> tuple[str, float]:
     if not (equals and kind and value is not None):
         raise argparse.ArgumentTypeError(f"expected KIND=WEIGHT (e.g. tip=8), got {text!r}")
     return kind, value
+
+
+def positive(kind: type):
+    """An argparse type: a finite number above 0 (``--steps 0`` trained the config's 100,000 steps)."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not 0 < value < float("inf"):
+            raise argparse.ArgumentTypeError(f"must be above 0 (and finite), got {text}")
+        return value
+
+    parse.__name__ = kind.__name__
+    return parse

@@ -46,7 +46,7 @@ from plato_lerobot.benchmark.runner import (
 )
 from plato_lerobot.datasets.lock import DatasetLockedError, ensure_not_being_written, writer_lock
 from plato_lerobot.play.demonstrator import check_kind_weights
-from plato_lerobot.scripts.arguments import kind_weight
+from plato_lerobot.scripts.arguments import kind_weight, positive
 from plato_lerobot.worlds.registry import WORLDS, primitive_library
 
 HELDOUT_SEED = 10_000
@@ -114,22 +114,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--quiet", action="store_true")
     return parser
-
-
-def positive(kind: type):
-    """An argparse type: a finite number above 0 (``--steps 0`` trained the config's 100,000 steps)."""
-
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not 0 < value < float("inf"):
-            raise argparse.ArgumentTypeError(f"must be above 0 (and finite), got {text}")
-        return value
-
-    parse.__name__ = kind.__name__
-    return parse
 
 
 def percent(text: str) -> float:

@@ -664,6 +664,23 @@ def test_grasp_failures_sorts_the_shipped_platforms_platos_lifts(tmp_path):
     assert summary["failures_never_lifted"] == int(not lifted and not row["success"])
 
 
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (
+            ["pretrained/block2d/plato", "--world", "block3d_platforms"],
+            "trained on block2d play, not on block3d_platforms",
+        ),
+        (["no/such/folder", "--world", "block3d_flat"], "no/such/folder is not a folder"),
+        (["pretrained/block3d_flat/plato", "--episodes", "0"], "argument --episodes: must be above 0"),
+        (["pretrained/block3d_flat/plato", "--tasks", "push_left"], "['push_left'] are not grasping tasks"),
+    ],
+)
+def test_grasp_failures_refuses_bad_input_in_one_line(args, says):
+    output = run([sys.executable, "benchmarks/grasp_failures.py", *args], ok=False)
+    assert says in output and "Traceback" not in output, output[-2000:]
+
+
 def test_grasp_axis_error_is_the_turn_to_the_nearest_face():
     import importlib.util
 

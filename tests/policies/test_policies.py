@@ -246,6 +246,52 @@ def test_input_clip_bounds_training_and_evaluation_inputs_alike(play):
         PreTrainedConfig.get_choice_class("plato")(device="cpu", input_clip=-1.0)
 
 
+@pytest.mark.parametrize("policy_type", TYPES)
+def test_residual_pose_makes_a_zero_output_hold_the_robot_where_it_is(play, policy_type):
+    """With ``residual_pose`` the network's output is the waypoint's offset from the robot's pose: a
+    head that outputs 0 commands the robot's own (x, y) in world units, and the grab stays absolute."""
+    meta = metadata(play)
+    torch.manual_seed(0)
+    config = PreTrainedConfig.get_choice_class(policy_type)(device="cpu", residual_pose=True)
+    policy = make_policy(config, ds_meta=meta)
+    preprocess, postprocess = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
+    last = policy.policy.head[-1]
+    torch.nn.init.zeros_(last.weight)
+    torch.nn.init.zeros_(last.bias)
+    policy.eval()
+    robot = torch.from_numpy(np.array([[120.0, 340.0, 5.0, -3.0, 1.0], [400.0, 80.0, 0.0, 0.0, 0.0]], np.float32))
+    obs = preprocess({OBS_STATE: robot, OBS_ENV_STATE: torch.zeros(2, 8), OBS_GOAL: torch.zeros(2, 8)})
+    action = postprocess(policy.select_action(obs))
+    torch.testing.assert_close(action[:, :2], robot[:, :2], atol=1e-2, rtol=1e-5)
+    grab_mean = float(np.asarray(meta.stats[ACTION]["mean"]).reshape(-1)[2])
+    torch.testing.assert_close(action[:, 2], torch.full((2,), grab_mean), atol=1e-4, rtol=1e-5)
+    plain = make_policy(PreTrainedConfig.get_choice_class(policy_type)(device="cpu"), ds_meta=meta)
+    torch.nn.init.zeros_(plain.policy.head[-1].weight)
+    torch.nn.init.zeros_(plain.policy.head[-1].bias)
+    plain.eval()
+    held = postprocess(plain.select_action(obs))  # without it a zero output is the mean waypoint, not the robot's
+    assert not torch.allclose(held[:, :2], robot[:, :2], atol=1.0)
+
+
+def test_residual_pose_survives_the_checkpoint_and_refuses_a_hidden_pose(play, tmp_path):
+    meta = metadata(play)
+    torch.manual_seed(0)
+    policy = make_policy(PreTrainedConfig.get_choice_class("plato")(device="cpu", residual_pose=True), ds_meta=meta)
+    assert policy.stay_matrix.abs().sum() > 0
+    policy.save_pretrained(tmp_path / "model")
+    loaded = get_policy_class("plato").from_pretrained(tmp_path / "model")
+    torch.testing.assert_close(loaded.stay_matrix, policy.stay_matrix)
+    torch.testing.assert_close(loaded.stay_offset, policy.stay_offset)
+    obs = observation(batch=2, seed=4)
+    policy.eval(), loaded.eval()
+    torch.testing.assert_close(loaded.select_action(obs), policy.select_action(obs))
+    hidden = PreTrainedConfig.get_choice_class("plato")(
+        device="cpu", residual_pose=True, masked_policy_inputs=["observation.state.x"]
+    )
+    with pytest.raises(ValueError, match=r"masked_policy_inputs hides \['x'\]"):
+        make_policy(hidden, ds_meta=meta)
+
+
 def test_goal_statistics_must_be_known():
     with pytest.raises(ValueError, match="goal_statistics must be one of"):
         PreTrainedConfig.get_choice_class("plato")(device="cpu", goal_statistics="episode")

@@ -79,6 +79,15 @@ class PlayConfig(PreTrainedConfig):
             (default, as released) disables it. A box knocked over in 3D play gives angular
             velocities 160 std out, where the object-only prior's std hits its floor and one window's
             KL reaches 1e14 (docs/training.md, "KL spikes in 3D").
+        residual_pose: the policy network predicts each waypoint pose entry (``target_x``, ...,
+            ``target_yaw``) as an offset from the robot's current pose (``x`` / ``ee_x``, ...) instead
+            of the absolute target; the gripper / grab entry stays absolute. Same loss, same
+            normalised action: only what the network's output means changes, so "hold still" is an
+            output of 0 instead of the robot's pose copied through the GRU. False (default) is the
+            released parameterisation. Why: in Block3D-Platforms the cpu-preset PLATO, fed the true
+            play states, commands the waypoint a median 19-26 mm sideways of the held grasp pose while
+            the fingers close (44 mm from a fresh state after a re-plan), on its training play as on
+            held-out play (docs/notes.md, "Block3D-Platforms, seeds 0 and 1").
         optimizer_*: Adam as in the released trainer (docs/reference.md, 'Optimisation'): lr 2e-4/512
             per sample, i.e. 4e-4 at batch 1024. They are policy fields because lerobot-train ignores
             ``--optimizer.*`` while ``use_policy_training_preset`` is true (the default); scale the lr with
@@ -102,6 +111,7 @@ class PlayConfig(PreTrainedConfig):
     state_noise_std: float = 0.0
     state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
     input_clip: float = 0.0
+    residual_pose: bool = False
 
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {

@@ -23,13 +23,13 @@ import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
-from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.batching import NormalisedFrames, Windows, clip_inputs
 from plato_lerobot.policies.common.config import PlayConfig
 from plato_lerobot.policies.common.finite import require_finite_loss
 from plato_lerobot.policies.common.networks import PosteriorEncoder, PriorEncoder, RecurrentPolicy, kl_per_sample
 from plato_lerobot.policies.common.noise import gaussian
-from plato_lerobot.policies.common.processing import normalising_stats
+from plato_lerobot.policies.common.processing import POSE_AXES, normalising_stats, pose_pairs, stay_action_map
 from plato_lerobot.policies.common.sampler import PlayFrames, require_segmented
 from plato_lerobot.policies.common.world_layout import check_training_env
 
@@ -90,6 +90,9 @@ class PlayPolicy(PreTrainedPolicy):
             prior_in = (robot if self.prior_sees_robot else 0) + objects + goal
             self.prior = PriorEncoder(prior_in, config.prior_width, self.latent_dim)
             self.posterior = PosteriorEncoder(robot + objects, config.posterior_hidden_size, self.latent_dim)
+        if config.residual_pose:  # filled from the training data's statistics, saved with the checkpoint
+            self.register_buffer("stay_matrix", torch.zeros(config.action_dim, robot))
+            self.register_buffer("stay_offset", torch.zeros(config.action_dim))
         self.frames: NormalisedFrames | None = None
         if dataset_meta is not None:
             self.frames, self.sampler = self.build_training_data(dataset_meta, dataset_stats)
@@ -124,7 +127,34 @@ class PlayPolicy(PreTrainedPolicy):
         self.config.goal_names = dataset_meta.features.get(OBS_GOAL, {}).get("names")
         self.config.robot_names = dataset_meta.features[OBS_STATE].get("names")
         self.config.object_names = dataset_meta.features[OBS_ENV_STATE].get("names")
+        if self.config.residual_pose:
+            self.set_stay_action(dataset_meta.features[ACTION].get("names"), stats)
         return NormalisedFrames(frames, self.config, stats), self.make_sampler(frames)
+
+    def set_stay_action(self, action_names: list[str] | None, stats: dict) -> None:
+        """Fill ``stay_matrix`` / ``stay_offset`` (``residual_pose``) from the feature names and statistics."""
+        pairs = pose_pairs(self.config.robot_names or [], action_names or [])
+        if not pairs:
+            raise ValueError(
+                f"residual_pose needs waypoint entries target_<axis> that mirror robot pose entries <axis> or "
+                f"ee_<axis> ({', '.join(POSE_AXES)}); the dataset's names are {OBS_STATE} {self.config.robot_names} "
+                f"and {ACTION} {action_names}. Train without --policy.residual_pose."
+            )
+        robot_mask, _ = self.config.policy_input_masks()
+        if hidden := [self.config.robot_names[i] for _, i in pairs if robot_mask[i]]:
+            raise ValueError(
+                f"residual_pose adds the robot's pose to the policy's output, but masked_policy_inputs hides "
+                f"{hidden} from the policy: unmask them or train without --policy.residual_pose."
+            )
+        matrix, offset = stay_action_map(pairs, stats, self.config.robot_dim, self.config.action_dim)
+        self.stay_matrix.copy_(matrix)
+        self.stay_offset.copy_(offset)
+
+    def with_residual_pose(self, predicted: Tensor, robot: Tensor) -> Tensor:
+        """``predicted`` plus the waypoint at the robot's current pose where ``residual_pose`` (both normalised)."""
+        if not self.config.residual_pose:
+            return predicted
+        return predicted + robot @ self.stay_matrix.T + self.stay_offset
 
     def get_optim_params(self) -> dict:
         return self.parameters()
@@ -200,6 +230,7 @@ class PlayPolicy(PreTrainedPolicy):
         states = self.masked_states(windows.robot[:, :steps], windows.objects[:, :steps], rng)
         parts = [states, goal] + ([z[:, None].expand(-1, steps, -1)] if z is not None else [])
         predicted, _ = self.policy(torch.cat(parts, dim=-1))
+        predicted = self.with_residual_pose(predicted, windows.robot[:, :steps])
         error = (predicted - windows.action[:, :steps]).abs().mean(dim=-1)
         if self.config.changepoint_weight == 1.0:
             return error.mean(dim=1)
@@ -283,7 +314,7 @@ class PlayPolicy(PreTrainedPolicy):
         parts = [self.masked_states(robot, objects), goal] + ([self._plan] if self.latent_dim else [])
         action, self._hidden = self.policy(torch.cat(parts, dim=-1)[:, None], self._hidden)
         self._step += 1
-        return action
+        return self.with_residual_pose(action, robot[:, None])
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:

@@ -16,7 +16,7 @@ import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.processor import PolicyAction, PolicyProcessorPipeline, make_default_pre_post_processors
 
-from plato_lerobot.features import OBS_ENV_STATE, OBS_GOAL
+from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 
 
 def normalising_stats(stats: dict | None, goal_statistics: str) -> dict | None:
@@ -75,3 +75,35 @@ def make_play_pre_post_processors(
     return make_default_pre_post_processors(
         config, normalising_stats(dataset_stats, config.goal_statistics), normalizer_device=config.device
     )
+
+
+POSE_AXES = ("x", "y", "z", "roll", "pitch", "yaw")  # waypoint entries target_<axis> that mirror a robot pose entry
+
+
+def pose_pairs(robot_names: list[str], action_names: list[str]) -> list[tuple[int, int]]:
+    """(action entry, robot state entry) of every waypoint pose entry and the robot's pose entry it
+    mirrors: ``target_x`` and ``x`` (Block2D's ego) or ``ee_x`` (the Panda's end-effector), up to yaw."""
+    pairs = []
+    for j, name in enumerate(action_names):
+        axis = name.removeprefix("target_")
+        if name.startswith("target_") and axis in POSE_AXES:
+            robot = next((n for n in (axis, f"ee_{axis}") if n in robot_names), None)
+            if robot is not None:
+                pairs.append((j, robot_names.index(robot)))
+    return pairs
+
+
+def stay_action_map(pairs: list[tuple[int, int]], stats: dict, robot_dim: int, action_dim: int) -> tuple:
+    """(M, b) such that ``robot_n @ M.T + b`` is, in normalised action units, the waypoint at the
+    robot's current pose on the ``pairs`` entries and 0 on the others (``residual_pose``).
+
+    With a = s on a pose entry: a_n = (s - mu_a) / std_a = s_n std_s / std_a + (mu_s - mu_a) / std_a.
+    """
+    robot, action = stats[OBS_STATE], stats[ACTION]
+    mu_s, std_s = (np.asarray(robot[k], dtype=np.float64).reshape(-1) for k in ("mean", "std"))
+    mu_a, std_a = (np.asarray(action[k], dtype=np.float64).reshape(-1) for k in ("mean", "std"))
+    matrix, offset = np.zeros((action_dim, robot_dim)), np.zeros(action_dim)
+    for j, i in pairs:
+        matrix[j, i] = std_s[i] / std_a[j]
+        offset[j] = (mu_s[i] - mu_a[j]) / std_a[j]
+    return torch.tensor(matrix, dtype=torch.float32), torch.tensor(offset, dtype=torch.float32)

@@ -32,6 +32,8 @@ from tqdm import tqdm
 import plato_lerobot  # noqa: F401  registers the worlds and policies
 from plato_lerobot import features as F
 from plato_lerobot.benchmark.diagnostics import load_policy, to_policy
+from plato_lerobot.benchmark.latents import primitive_labels
+from plato_lerobot.datasets.frames import read_columns
 from plato_lerobot.policies.common.checkpoint_check import inspect_checkpoint
 from plato_lerobot.scripts.arguments import positive
 from plato_lerobot.worlds.registry import WORLDS
@@ -170,6 +172,108 @@ def rollout(env, world: str, task: str, seed: int, policy, preprocess, postproce
     return row
 
 
+FED_FROM = 15  # the play-fit's policy is reset this many frames before the close command and fed the play from there
+
+
+def play_grasps(root: Path, world: str) -> tuple[dict, list[tuple[int, int]]]:
+    """The segmented play's columns and its grasps: (close, release) frame pairs, ``close`` the first
+    frame of a grasping primitive whose label closes the gripper at least ``FED_FROM`` frames into its
+    episode, ``release`` the first frame after it whose label leaves that pose (the lift or turn).
+    Between the two the scripted label holds still while the fingers close."""
+    at, spec = layout(world), WORLDS[world]
+    pose = [spec.action_names.index(f"target_{axis}") for axis in ("x", "y", "z", "yaw")]
+    data, offsets = read_columns(root, [F.OBS_STATE, F.OBS_ENV_STATE, F.OBS_GOAL, F.ACTION])
+    primitive, action = primitive_labels(root), data[F.ACTION]
+    episode = np.searchsorted(offsets, np.arange(len(action)), side="right")
+    closes = np.flatnonzero(
+        (action[1:, at["gripper"]] > CLOSED) & (action[:-1, at["gripper"]] <= CLOSED) & (episode[1:] == episode[:-1])
+    )
+    grasps = []
+    for close in closes + 1:
+        if not primitive[close].startswith(GRASP_KINDS) or close - FED_FROM < offsets[episode[close] - 1]:
+            continue
+        end = offsets[episode[close]]
+        moved = np.flatnonzero(np.abs(action[close:end, pose] - action[close, pose]).max(axis=1) > 1e-6)
+        if len(moved):
+            grasps.append((int(close), int(close + moved[0])))
+    return data, grasps
+
+
+def predicted_waypoints(
+    data: dict, frames: np.ndarray, goals: np.ndarray, policy, preprocess, postprocess
+) -> np.ndarray:
+    """The policy's actions at ``frames`` (B, T) of the play, one batch row per sequence, fed the
+    play's observations in order (reset before the first, lerobot-eval's re-plan cadence after),
+    each row with the goal at ``goals`` (B,)."""
+    policy.reset()
+    goal = torch.from_numpy(data[F.OBS_GOAL][goals]).float()
+    actions = []
+    for step in range(frames.shape[1]):
+        at = frames[:, step]
+        observation = {
+            F.OBS_STATE: torch.from_numpy(data[F.OBS_STATE][at]).float(),
+            F.OBS_ENV_STATE: torch.from_numpy(data[F.OBS_ENV_STATE][at]).float(),
+            F.OBS_GOAL: goal,
+        }
+        with torch.no_grad():
+            actions.append(postprocess(policy.select_action(preprocess(observation))).numpy())
+    return np.stack(actions, axis=1)
+
+
+def closing_errors(data: dict, world: str, predicted: np.ndarray, frames: np.ndarray, release: np.ndarray) -> dict:
+    """Median errors of ``predicted`` (N, action) at closing ``frames`` (N,) whose grasp releases at ``release``."""
+    at, spec = layout(world), WORLDS[world]
+    xyz = [spec.action_names.index(f"target_{axis}") for axis in ("x", "y", "z")]
+    yaw = spec.action_names.index("target_yaw")
+    label, after = data[F.ACTION][frames], data[F.ACTION][release]
+    error = predicted[:, xyz] - label[:, xyz]
+    way = after[:, xyz] - label[:, xyz]
+    moves = np.linalg.norm(way, axis=1) > 0.01  # the next waypoint is more than 1 cm away
+    toward = (error[moves] * way[moves]).sum(axis=1) / (way[moves] ** 2).sum(axis=1)
+    sideways = 1000 * np.linalg.norm(error[:, :2], axis=1)
+    robot = 1000 * np.linalg.norm(data[F.OBS_STATE][frames][:, at["ee_position"][:2]] - label[:, xyz[:2]], axis=1)
+    return {
+        "frames": len(frames),
+        "sideways_error_mm_median": round(float(np.median(sideways)), 1),
+        "sideways_error_mm_p90": round(float(np.percentile(sideways, 90)), 1),
+        "yaw_error_deg_median": round(
+            float(np.median([abs(wrapped_degrees(a)) for a in predicted[:, yaw] - label[:, yaw]])), 1
+        ),
+        "share_toward_next_waypoint_median": round(float(np.median(toward)), 2) if len(toward) else None,
+        "commanded_closed_%": round(100 * float(np.mean(predicted[:, at["gripper"]] > CLOSED)), 1),
+        "robot_sideways_from_label_mm_median": round(float(np.median(robot)), 1),
+    }
+
+
+def fit_on_play_grasps(root: Path, world: str, policy, preprocess, postprocess) -> dict:
+    """How well the policy fits the play's own grasps while the fingers close, fed the play's observations.
+
+    ``fed``: reset ``FED_FROM`` frames before the close command (as at an evaluation start there) and
+    fed every frame since; ``fresh``: reset at each closing frame (what a re-plan does: the GRU state
+    is zeroed). The scripted label holds the robot's pose there, so any sideways error is the drift
+    the policy commands; ``share_toward_next_waypoint`` is how far along the way to the waypoint after
+    the grasp it lies (0: holding, 1: already there)."""
+    data, grasps = play_grasps(root, world)
+    if not grasps:
+        raise SystemExit(f"{root}: no grasp (a lift or rotation whose label closes the gripper) in this play.")
+    close, release = (np.array(side) for side in zip(*grasps, strict=True))
+    longest = int((release - close).max())
+    frames = close[:, None] + np.arange(-FED_FROM, longest)[None]
+    frames = np.minimum(frames, release[:, None] - 1)  # steps past a short grasp repeat its last frame: not scored
+    fed = predicted_waypoints(data, frames, close, policy, preprocess, postprocess)
+    closing = np.arange(-FED_FROM, longest)[None] >= 0
+    scored = closing & (close[:, None] + np.arange(-FED_FROM, longest)[None] < release[:, None])
+    rows, steps = np.nonzero(scored)
+    result = {"grasps": len(grasps), "closing_frames_median": float(np.median(release - close))}
+    result["fed"] = closing_errors(data, world, fed[rows, steps], frames[rows, steps], release[rows])
+    each = np.concatenate([np.arange(c, r) for c, r in grasps])
+    owner = np.concatenate([np.full(r - c, r) for c, r in grasps])
+    goals = np.concatenate([np.full(r - c, c) for c, r in grasps])
+    fresh = predicted_waypoints(data, each[:, None], goals, policy, preprocess, postprocess)[:, 0]
+    result["fresh"] = closing_errors(data, world, fresh, each, owner)
+    return result
+
+
 def median_abs(values: list[float | None]) -> float | None:
     known = [abs(v) for v in values if v is not None]
     return round(float(np.median(known)), 1) if known else None
@@ -220,6 +324,12 @@ def main() -> None:
     parser.add_argument("--episodes", type=positive(int), default=10, help="episodes per grasping task")
     parser.add_argument("--tasks", nargs="+", help="default: every grasping task of the world")
     parser.add_argument("--out", type=Path, help="JSON with every episode and the summary")
+    parser.add_argument(
+        "--play",
+        type=Path,
+        help="a segmented play of the world (the training play or held-out play): also measure the policy's fit on "
+        "its grasps while the fingers close, fed the play's own observations",
+    )
     args = parser.parse_args()
     tasks = [task for task in WORLDS[args.world].tasks() if task.startswith(GRASP_KINDS)]
     if args.tasks:
@@ -229,8 +339,14 @@ def main() -> None:
     checked = inspect_checkpoint(args.checkpoint, world=args.world)  # read as data, before anything of it runs
     if not checked.ok:
         parser.error(f"{args.checkpoint}: " + "; ".join(checked.problems))
+    if args.play is not None and not (args.play / "meta" / "tasks.parquet").exists():
+        parser.error(f"--play {args.play}: not a LeRobotDataset root (no meta/tasks.parquet)")
     torch.set_num_threads(1)
     policy, preprocess, postprocess = load_policy(args.checkpoint)
+    play_fit = None
+    if args.play is not None:
+        play_fit = fit_on_play_grasps(args.play, args.world, policy, preprocess, postprocess)
+        print(f"fit on the play's grasps while the fingers close: {play_fit}")
     rows, bar = [], tqdm(total=len(tasks) * args.episodes, desc="rollouts")
     for task in tasks:
         env = gym.make(WORLDS[args.world].gym_id, task=task, render_mode=None, disable_env_checker=True)
@@ -243,7 +359,10 @@ def main() -> None:
     for task, line in summary.items():
         print(f"{task}: {line}")
     if args.out:
-        args.out.write_text(json.dumps({"checkpoint": args.checkpoint, "summary": summary, "episodes": rows}, indent=1))
+        report = {"checkpoint": args.checkpoint, "summary": summary, "episodes": rows}
+        if play_fit is not None:
+            report["play_fit"] = {"play": str(args.play), **play_fit}
+        args.out.write_text(json.dumps(report, indent=1))
         print(f"-> {args.out}")
 
 

@@ -627,11 +627,21 @@ def test_ctrl_c_stops_the_commands_with_one_line_and_sigkill_leaves_no_orphan(tm
     assert not alive, "lerobot-train outlived a SIGKILL of the benchmark (an orphan)"
 
 
-def grasp_failures(tmp_path, checkpoint: str, world: str, *tasks: str) -> dict:
+def record_lift_play(tmp_path) -> Path:
+    """Two episodes of Block3D-Platforms play that lifts ten times as often as it pushes, segmented."""
+    raw, segmented = tmp_path / "play", tmp_path / "play_segmented"
+    run([BIN / "plato-record", "--world", "block3d_platforms", "--episodes", "2", "--seed", "0",
+         "--kind-weights", "lift=10", "--root", raw, "--repo-id", "local/lift_play"])  # fmt: skip
+    run([BIN / "plato-segment", "--input", raw, "--output", segmented])
+    return segmented
+
+
+def grasp_failures(tmp_path, checkpoint: str, world: str, *tasks: str, play: str | None = None) -> dict:
     """benchmarks/grasp_failures.py on a shipped checkpoint, one episode per task; its JSON report."""
     out = tmp_path / f"{world}.json"
+    extra = ["--play", play] if play else []
     run([sys.executable, "benchmarks/grasp_failures.py", checkpoint, "--world", world, "--episodes", "1",
-         "--tasks", *tasks, "--out", out])  # fmt: skip
+         "--tasks", *tasks, "--out", out, *extra])  # fmt: skip
     report = json.loads(out.read_text())
     assert sorted(report["summary"]) == sorted(tasks)
     for row in report["episodes"]:
@@ -655,7 +665,17 @@ def test_grasp_failures_sorts_the_shipped_3d_platos_rotations(tmp_path):
 
 
 def test_grasp_failures_sorts_the_shipped_platforms_platos_lifts(tmp_path):
-    report = grasp_failures(tmp_path, "pretrained/block3d_platforms/plato", "block3d_platforms", "lift_left")
+    play = record_lift_play(tmp_path)
+    report = grasp_failures(
+        tmp_path, "pretrained/block3d_platforms/plato", "block3d_platforms", "lift_left", play=str(play)
+    )
+    fit = report["play_fit"]
+    assert fit["grasps"] >= 4, fit  # lifts drawn ten times as often: every episode grasps
+    for mode in ("fed", "fresh"):
+        # Every scored frame is one where the scripted label holds the robot still while the fingers close.
+        assert fit[mode]["robot_sideways_from_label_mm_median"] < 1.0, fit
+        assert fit[mode]["frames"] >= fit["grasps"] * 5 and 0 <= fit[mode]["commanded_closed_%"] <= 100, fit
+        assert fit[mode]["sideways_error_mm_median"] <= fit[mode]["sideways_error_mm_p90"], fit
     (row,) = report["episodes"]
     assert row["max_rise_mm"] >= 0 and row["final_error_mm"] >= 0 and "wrong_way" not in row
     lifted = row["max_rise_mm"] >= 20

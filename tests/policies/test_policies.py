@@ -104,6 +104,24 @@ def test_replans_every_replan_horizon_and_resets_the_gru():
     assert plans == [0, 5, 10, 12, 17, 22]
 
 
+@pytest.mark.parametrize("flush_horizon", [1, 8, 1000])
+def test_flush_horizon_zeroes_the_gru_on_its_own_cadence(flush_horizon):
+    """The plan still follows ``replan_horizon``; only the GRU state's zeroing moves."""
+    policy = get_policy_class("plato")(make_config("plato", replan_horizon=5, flush_horizon=flush_horizon))
+    plans, hidden_cleared = [], []
+    prior = policy.prior.forward
+    policy.prior.forward = lambda x: plans.append(len(hidden_cleared)) or prior(x)
+    gru = policy.policy.forward
+    policy.policy.forward = lambda x, h=None: hidden_cleared.append(h is None) or gru(x, h)
+    obs = observation()
+    for _ in range(12):
+        policy.select_action(obs)
+    assert plans == [0, 5, 10]
+    assert hidden_cleared == [t % flush_horizon == 0 for t in range(12)]
+    with pytest.raises(ValueError, match="flush_horizon must be >= 1"):
+        make_config("plato", flush_horizon=0)
+
+
 def test_goal_is_fixed_for_the_episode_and_may_be_unbatched():
     policy = get_policy_class("play_lmp")(make_config("play_lmp"))
     obs = observation(batch=3)

@@ -28,8 +28,13 @@ class PlayConfig(PreTrainedConfig):
     Attributes:
         horizon: window length H in steps (10 Hz): Block2D 20, 3D worlds 40 (Block3D-Platforms
             PLATO 30). The policy is trained on the first H - 1 steps of each window (docs/reference.md, 'Losses').
-        replan_horizon: at test time the plan (z from the prior mean) and the policy GRU state
-            are recomputed / zeroed every this many steps (20 for every method; docs/reference.md, 'Test time').
+        replan_horizon: at test time the plan (z from the prior mean) is recomputed every this many
+            steps (20 for every method; docs/reference.md, 'Test time').
+        flush_horizon: at test time the policy GRU state is zeroed every this many steps; None
+            (default) is ``replan_horizon``, as released (the released ``flush_horizon``). A test-time
+            setting only: ``lerobot-eval --policy.path=CKPT --policy.flush_horizon=N`` applies it to any
+            checkpoint. From a zeroed state the policy sees one frame: a gripper half closed at the
+            object reads the same whether it is closing or opening (the state holds no gripper velocity).
         policy_hidden_size: hidden size of the 2-layer policy GRU.
         policy_head_size: width of the hidden layers of the MLP after the GRU.
         policy_head_layers: number of hidden layers of that MLP (PLATO / LMP 1, GCBC 2).
@@ -96,6 +101,7 @@ class PlayConfig(PreTrainedConfig):
 
     horizon: int = 20
     replan_horizon: int = 20
+    flush_horizon: int | None = None
     policy_hidden_size: int = 64
     policy_head_size: int = 64
     policy_head_layers: int = 1
@@ -133,6 +139,8 @@ class PlayConfig(PreTrainedConfig):
             raise ValueError(f"horizon must be >= 2 (the policy learns from H - 1 steps), got {self.horizon}.")
         if self.replan_horizon < 1:
             raise ValueError(f"replan_horizon must be >= 1, got {self.replan_horizon}.")
+        if self.flush_horizon is not None and self.flush_horizon < 1:
+            raise ValueError(f"flush_horizon must be >= 1 (None: replan_horizon), got {self.flush_horizon}.")
         if self.windows_per_frame < 1:
             raise ValueError(f"windows_per_frame must be >= 1, got {self.windows_per_frame}.")
         if self.changepoint_weight <= 0.0:

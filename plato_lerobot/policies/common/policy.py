@@ -8,9 +8,9 @@ the prior sees; everything else is here:
   ``batch["index"]`` only seed the draw (windows, goals and the reparameterisation noise): LeRobot's ``EpisodeAwareSampler`` order is a pure
   function of (seed, epoch, step), so the draws are deterministic under ``--seed``, resume
   exactly with ``--resume=true`` and differ between ranks of a multi-process run;
-* test time (docs/reference.md, 'Test time'): every ``replan_horizon`` steps z is set to the prior mean and the
-  policy GRU state is zeroed; the goal seen at the first step after ``reset()`` is kept for the
-  episode.
+* test time (docs/reference.md, 'Test time'): every ``replan_horizon`` steps z is set to the prior mean
+  and every ``flush_horizon`` steps (default: the same) the policy GRU state is zeroed; the goal seen at
+  the first step after ``reset()`` is kept for the episode.
 """
 
 from __future__ import annotations
@@ -306,11 +306,11 @@ class PlayPolicy(PreTrainedPolicy):
         It advances the episode state exactly like :meth:`select_action`.
         """
         robot, objects, goal = self._observation(batch)
-        if self._step % self.config.replan_horizon == 0:
+        if self._step % (self.config.flush_horizon or self.config.replan_horizon) == 0:
             self._hidden = None
-            if self.latent_dim:
-                prior_mean = self.prior(self.prior_input(robot, objects, goal)).mean
-                self._plan = prior_mean if self._fixed_plan is None else self._fixed_plan
+        if self._step % self.config.replan_horizon == 0 and self.latent_dim:
+            prior_mean = self.prior(self.prior_input(robot, objects, goal)).mean
+            self._plan = prior_mean if self._fixed_plan is None else self._fixed_plan
         parts = [self.masked_states(robot, objects), goal] + ([self._plan] if self.latent_dim else [])
         action, self._hidden = self.policy(torch.cat(parts, dim=-1)[:, None], self._hidden)
         self._step += 1

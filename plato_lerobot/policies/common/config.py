@@ -89,10 +89,10 @@ class PlayConfig(PreTrainedConfig):
             of the absolute target; the gripper / grab entry stays absolute. Same loss, same
             normalised action: only what the network's output means changes, so "hold still" is an
             output of 0 instead of the robot's pose copied through the GRU. False (default) is the
-            released parameterisation. Why: in Block3D-Platforms the cpu-preset PLATO, fed the true
-            play states, commands the waypoint a median 19-26 mm sideways of the held grasp pose while
-            the fingers close (44 mm from a fresh state after a re-plan), on its training play as on
-            held-out play (docs/notes.md, "Block3D-Platforms, seeds 0 and 1").
+            released parameterisation. Why: in Block3D-Platforms the cpu-preset PLATO, fed its own
+            training play, commands the waypoint a median 26 mm sideways of the held grasp pose while
+            the fingers close (46 mm from a fresh state after a re-plan; Play-LMP 13 / 20 mm), the
+            same on held-out play (docs/results/block3d_platforms_cpu_grasp_fit.json).
         optimizer_*: Adam as in the released trainer (docs/reference.md, 'Optimisation'): lr 2e-4/512
             per sample, i.e. 4e-4 at batch 1024. They are policy fields because lerobot-train ignores
             ``--optimizer.*`` while ``use_policy_training_preset`` is true (the default); scale the lr with

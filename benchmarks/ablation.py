@@ -17,6 +17,14 @@ its first seeds). ``--baseline-from`` reads the benchmark's rows from a committe
 (``plato-benchmark``'s ``results.json``) instead of retraining them: the pipeline is deterministic,
 so a rerun reproduces them (check one seed with ``plato-benchmark --methods M --seeds 0``); the
 file holds no per-seed L1 or KL, so those cells stay empty.
+
+``--test-time`` is for flags that change only how a trained policy acts (``TEST_TIME_FIELDS``:
+``--policy.flush_horizon``, ``--policy.replan_horizon``): nothing is retrained; the benchmark's own
+checkpoints are evaluated again with the flags (``runs/<method>/seed<k>/eval+<name>``, same
+evaluation seeds and episodes), so the two rows of a seed are one checkpoint acting two ways.
+
+    python benchmarks/ablation.py outputs/bench3d_cpu --method plato play_lmp play_gcbc --test-time \
+        --name gru_memory --flags=--policy.flush_horizon=1000 --jobs 2
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ import numpy as np
 
 from plato_lerobot.benchmark.presets import METHOD_NAMES
 from plato_lerobot.benchmark.runner import Benchmark, RunKey, load_benchmark, write_json
+from plato_lerobot.policies.common.config import TEST_TIME_FIELDS
 from plato_lerobot.scripts.plato_benchmark import world_tasks
 
 KL_LINE = re.compile(r"step:\S+ .*? kl:(?P<kl>[\d.e+-]+)")
@@ -45,12 +54,10 @@ def largest_logged_kl(bench: Benchmark, key: RunKey) -> float | None:
     return max(values) if values else None
 
 
-def train_and_evaluate(bench: Benchmark, key: RunKey, dataset) -> dict:
-    trained = bench.train(key, dataset)
-    evaluated = bench.evaluate(key)
+def table_row(bench: Benchmark, key: RunKey, variant: str, trained: dict, evaluated: dict) -> dict:
     return {
         "method": key.method,
-        "variant": key.variant or "benchmark",
+        "variant": variant,
         "seed": key.seed,
         "success": evaluated["overall_success"],
         "tasks": {task: value["success"] for task, value in evaluated["tasks"].items()},
@@ -59,6 +66,46 @@ def train_and_evaluate(bench: Benchmark, key: RunKey, dataset) -> dict:
         "train_s": trained["train_s"],
         "max_kl": largest_logged_kl(bench, key),
     }
+
+
+def train_and_evaluate(bench: Benchmark, key: RunKey, dataset) -> list[dict]:
+    trained = bench.train(key, dataset)
+    return [table_row(bench, key, key.variant or "benchmark", trained, bench.evaluate(key))]
+
+
+def evaluate_again(bench: Benchmark, key: RunKey, name: str, flags: list[str], dataset) -> list[dict]:
+    """The benchmark's run of ``key`` as evaluated by the benchmark, and its checkpoint evaluated again with
+    the test-time ``flags``."""
+    trained = bench.train(key, dataset)  # the benchmark's own training: kept, or trained as it would be
+    again = bench.evaluate(key, tuple(flags), label=f"eval+{name}")
+    return [
+        table_row(bench, key, "benchmark", trained, bench.evaluate(key)),
+        table_row(bench, key, name, trained, again),
+    ]
+
+
+def flag_field(flag: str) -> str:
+    """``--policy.flush_horizon=1000`` -> ``flush_horizon``."""
+    return flag.removeprefix("--policy.").split("=", 1)[0]
+
+
+def check_flags(flags: list[str], test_time: bool) -> None:
+    """Refuse flags the mode cannot apply: training flags at test time, and test-time fields in a retraining."""
+    if bad := [f for f in flags if not f.startswith("--policy.")]:
+        raise SystemExit(
+            f"--flags {bad}: only --policy.* flags change what a method learns; pass each as --flags=--policy.x=v."
+        )
+    fields = {flag: flag_field(flag) for flag in flags}
+    if test_time and (learned := [f for f, name in fields.items() if name not in TEST_TIME_FIELDS]):
+        raise SystemExit(
+            f"--test-time --flags {learned}: these change what a policy learns, so a trained checkpoint cannot "
+            f"take them; only {list(TEST_TIME_FIELDS)} act at test time. Drop --test-time to retrain with them."
+        )
+    if not test_time and (acting := [f for f, name in fields.items() if name in TEST_TIME_FIELDS]):
+        raise SystemExit(
+            f"--flags {acting}: these change only how a trained policy acts; add --test-time to evaluate the "
+            "benchmark's checkpoints with them instead of retraining."
+        )
 
 
 def committed_rows(path: Path, method: str, seeds: list[int]) -> list[dict]:
@@ -92,14 +139,23 @@ def committed_rows(path: Path, method: str, seeds: list[int]) -> list[dict]:
     return rows
 
 
-def write_table(rows: list[dict], bench: Benchmark, method: str, name: str, flags: list[str]) -> list[str]:
+def write_table(
+    rows: list[dict], bench: Benchmark, method: str, name: str, flags: list[str], test_time: bool
+) -> list[str]:
     """The markdown section of one method: its benchmark rows and variant rows, per seed."""
     tasks = world_tasks(bench.world)
     source = {r["source"] for r in rows if r.get("source")}
+    flagged = " ".join(f"`{f}`" for f in flags)
     lines = [
         f"## {METHOD_NAMES.get(method, method)}",
         "",
-        f"The benchmark's runs against the same runs trained with {' '.join(f'`{f}`' for f in flags)}: "
+        (
+            f"The benchmark's checkpoints as the benchmark evaluated them, and evaluated again with {flagged} "
+            "(nothing retrained)"
+            if test_time
+            else f"The benchmark's runs against the same runs trained with {flagged}"
+        )
+        + ": "
         + ("same budget and seeds" if source else "same play, budget and seeds")
         + f", {rows[-1]['n_episodes']} `lerobot-eval` episodes per run. Success %."
         + (
@@ -149,13 +205,21 @@ def main() -> None:
         metavar="RESULTS_JSON",
         help="read the benchmark's rows from this committed results.json instead of retraining them",
     )
+    parser.add_argument(
+        "--test-time",
+        action="store_true",
+        help=f"the flags only change how a trained policy acts ({', '.join(TEST_TIME_FIELDS)}): evaluate the "
+        "benchmark's checkpoints again with them, retrain nothing",
+    )
     parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", args.name):
         raise SystemExit(f"--name {args.name!r}: use letters, digits, '_', '.' or '-' (it names a folder).")
-    if bad := [f for f in args.flags if not f.startswith("--policy.")]:
+    check_flags(args.flags, args.test_time)
+    if args.test_time and args.baseline_from:
         raise SystemExit(
-            f"--flags {bad}: only --policy.* flags change what a method learns; pass each as --flags=--policy.x=v."
+            "--test-time with --baseline-from: a test-time ablation evaluates the benchmark's own checkpoints, "
+            "so their own evaluations are the baseline; drop --baseline-from."
         )
     bench = load_benchmark(args.benchmark)
     if args.baseline_from is None and (absent := [m for m in args.method if m not in bench.preset.methods]):
@@ -166,15 +230,20 @@ def main() -> None:
     seeds = args.seeds or list(bench.preset.seeds)
     committed = {m: committed_rows(args.baseline_from, m, seeds) for m in args.method} if args.baseline_from else {}
     dataset = bench.play_data("play", bench.preset.hours_of_play, seed=0)  # recorded by the benchmark: kept
-    keys = [
-        key
-        for seed in seeds
-        for method in args.method
-        for key in ([] if committed else [RunKey(method, seed)]) + [RunKey(method, seed, args.name, tuple(args.flags))]
-    ]
+    variant_keys = [RunKey(method, seed, args.name, tuple(args.flags)) for seed in seeds for method in args.method]
+    if args.test_time:  # one job per checkpoint: the benchmark's evaluation and the evaluation with the flags
+        keys = [RunKey(key.method, key.seed) for key in variant_keys]
+    else:  # seed-major, each benchmark run (unless committed) before its variant
+        keys = [k for key in variant_keys for k in ([] if committed else [RunKey(key.method, key.seed)]) + [key]]
+
+    def measure(key: RunKey) -> list[dict]:
+        if args.test_time:
+            return evaluate_again(bench, key, args.name, args.flags, dataset)
+        return train_and_evaluate(bench, key, dataset)
+
     with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        trained = list(pool.map(lambda key: train_and_evaluate(bench, key, dataset), keys))
-    rows = [*(row for method_rows in committed.values() for row in method_rows), *trained]
+        measured = [row for rows_of_key in pool.map(measure, keys) for row in rows_of_key]
+    rows = [*(row for method_rows in committed.values() for row in method_rows), *measured]
     by_method = {
         m: sorted((r for r in rows if r["method"] == m), key=lambda r: (r["seed"], r["variant"] != "benchmark"))
         for m in args.method
@@ -186,13 +255,14 @@ def main() -> None:
             "methods": args.method,
             "name": args.name,
             "flags": args.flags,
+            "test_time": args.test_time,
             "baseline_from": str(args.baseline_from) if args.baseline_from else None,
             "rows": rows,
         },
     )
     lines = [f"# Ablation `{args.name}` on {bench.world}, preset {bench.preset.name}", ""]
     for method, method_rows in by_method.items():
-        lines += write_table(method_rows, bench, method, args.name, args.flags)
+        lines += write_table(method_rows, bench, method, args.name, args.flags, args.test_time)
     table = args.benchmark / f"ablation_{args.name}.md"
     table.write_text("\n".join(lines))
     print(table.read_text() + f"\nwritten: {table}, {args.benchmark / f'ablation_{args.name}.json'}")

@@ -221,7 +221,7 @@ class Benchmark:
             for kind, done in (("train", "train.done.json"), ("eval", "eval.done.json"), ("diagnose", "diagnose.json")):
                 self.kept(run / done, kind, key.name, self.stage_settings(kind, key))
 
-    def stage_settings(self, kind: str, key: RunKey, env_flags: tuple[str, ...] = ()) -> dict:
+    def stage_settings(self, kind: str, key: RunKey, eval_flags: tuple[str, ...] = ()) -> dict:
         """What makes a stage's result: everything that changes it, nothing that only changes its speed."""
         steps, batch = self.budget(key.method)
         train = {
@@ -240,7 +240,7 @@ class Benchmark:
             return {
                 "episodes_per_task": self.preset.episodes_per_task,
                 "eval_batch_size": self.eval_batch(),
-                "env_flags": list(env_flags),
+                "eval_flags": list(eval_flags),
                 "device": self.preset.device,
                 "train": train,
             }
@@ -454,12 +454,12 @@ class Benchmark:
 
     # --- evaluation ----------------------------------------------------------------------
 
-    def evaluate(self, key: RunKey, env_flags: tuple[str, ...] = (), label: str = "eval") -> dict:
-        """lerobot-eval on every task; ``env_flags`` (``--env.*``) and ``label`` name another evaluation of
-        the same checkpoint (``runs/.../<label>``, e.g. under world noise)."""
+    def evaluate(self, key: RunKey, eval_flags: tuple[str, ...] = (), label: str = "eval") -> dict:
+        """lerobot-eval on every task; ``eval_flags`` (``--env.*``, or a test-time ``--policy.*`` field) and
+        ``label`` name another evaluation of the same checkpoint (``runs/.../<label>``, e.g. under world noise)."""
         run = self.run_dir(key)
         done = run / f"{label}.done.json"
-        settings = self.stage_settings("eval", key, env_flags)
+        settings = self.stage_settings("eval", key, eval_flags)
         if (result := self.kept(done, "eval", f"{key.name} ({label})", settings)) is not None:
             self.say(f"  eval {key.name}: done before, kept")
             return result
@@ -474,7 +474,7 @@ class Benchmark:
             if self.single_task_calls:
                 raise StageFailedError("task 'all' not supported (seen before)")
             _, seconds = self.execute(
-                f"eval {key.name}", self.eval_args(key, "all", n, batch, out, env_flags), log_name, progress=True
+                f"eval {key.name}", self.eval_args(key, "all", n, batch, out, eval_flags), log_name, progress=True
             )
             info = json.loads((out / "eval_info.json").read_text())
         except StageFailedError as error:
@@ -487,7 +487,7 @@ class Benchmark:
             for task in self.tasks:
                 _, took = self.execute(
                     f"eval {key.name} {task}",
-                    self.eval_args(key, task, n, batch, out / task, env_flags),
+                    self.eval_args(key, task, n, batch, out / task, eval_flags),
                     f"{log_name}_{task}",
                     progress=True,
                 )
@@ -502,7 +502,7 @@ class Benchmark:
             "method": key.method,
             "seed": key.seed,
             "variant": key.variant,
-            "env_flags": list(env_flags),
+            "eval_flags": list(eval_flags),
             "eval_s": seconds,
             **parse_eval_info(info),
             "settings": settings,
@@ -545,7 +545,7 @@ class Benchmark:
         return report
 
     def eval_args(
-        self, key: RunKey, task: str, n: int, batch: int, out: Path, env_flags: tuple[str, ...] = ()
+        self, key: RunKey, task: str, n: int, batch: int, out: Path, eval_flags: tuple[str, ...] = ()
     ) -> list[str]:
         return [
             command_path("lerobot-eval"),
@@ -559,7 +559,7 @@ class Benchmark:
             f"--policy.device={self.preset.device}",
             f"--output_dir={out}",
             f"--seed={100_000 + key.seed}",
-            *env_flags,
+            *eval_flags,
         ]
 
     @property

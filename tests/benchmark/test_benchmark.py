@@ -128,6 +128,36 @@ def test_ablation_retrains_with_the_flags_and_tables_both(smoke):
     assert refused.returncode != 0 and "only --policy.* flags" in refused.stderr
 
 
+def test_test_time_ablation_evaluates_the_benchmarks_checkpoint_again_with_the_flag(smoke):
+    """benchmarks/ablation.py --test-time: no retraining; the benchmark's PLATO checkpoint is evaluated again
+    with --policy.flush_horizon, and both rows come from that one checkpoint."""
+    out, _ = smoke
+    script = str(REPO / "benchmarks" / "ablation.py")
+    flag = "--policy.flush_horizon=1000"
+    stdout = run(
+        [sys.executable, script, str(out), "--method", "plato", "--name", "memory", "--test-time", f"--flags={flag}"]
+    )
+    report = json.loads((out / "ablation_memory.json").read_text())
+    assert report["test_time"] and [(r["variant"], r["seed"]) for r in report["rows"]] == [
+        ("benchmark", 0),
+        ("memory", 0),
+    ]
+    assert all(r["n_episodes"] == 2 * len(TASKS) for r in report["rows"])
+    assert not (out / "runs" / "plato+memory").exists()  # nothing retrained
+    again = json.loads((out / "runs" / "plato" / "seed0" / "eval+memory.done.json").read_text())
+    assert again["settings"]["eval_flags"] == [flag]
+    assert flag in (out / "logs" / "eval+memory_plato_seed0.log").read_text().splitlines()[0]  # lerobot-eval got it
+    assert "evaluated again with `--policy.flush_horizon=1000`" in stdout
+    for flags, refusal in (
+        (["--test-time", "--flags=--policy.input_clip=3"], "change what a policy learns"),
+        (["--flags=--policy.flush_horizon=5"], "add --test-time"),
+    ):
+        refused = subprocess.run(
+            [sys.executable, script, str(out), "--name", "x", *flags], capture_output=True, text=True, cwd=REPO
+        )
+        assert refused.returncode != 0 and refusal in refused.stderr
+
+
 def test_the_example_loads_the_shipped_plato_with_no_arguments(tmp_path):
     """A fresh clone's `python examples/pretrained_plato.py` rolls out the PLATO in pretrained/block2d/plato."""
     env = {key: value for key, value in os.environ.items() if key != "PLATO_CHECKPOINT"}

@@ -19,6 +19,9 @@ REQUIRED_INPUTS = (OBS_STATE, OBS_ENV_STATE, OBS_GOAL)
 WINDOW_SAMPLING_MODES = ("released_code", "uniform")
 GOAL_STATISTICS = ("object_state", "goal")  # PlayConfig.goal_statistics
 GOAL_MODES = ("paper", "released_code")
+# The PlayConfig fields that change only how a trained policy acts, not what it learns: an evaluation
+# may set them on any checkpoint (benchmarks/ablation.py --test-time).
+TEST_TIME_FIELDS = ("replan_horizon", "flush_horizon")
 
 
 @dataclass

@@ -87,13 +87,19 @@ def test_select_action_shape_and_chunk(policy_type):
     assert policy.predict_action_chunk(observation()).shape == (2, 1, 3)
 
 
-def test_replans_every_replan_horizon_and_resets_the_gru():
-    policy = get_policy_class("plato")(make_config("plato", replan_horizon=5))
+def trace_plans_and_gru_zeroing(policy) -> tuple[list[int], list[bool]]:
+    """Hooks on the policy: the step at which each plan is made, and whether each GRU call starts from zero."""
     plans, hidden_cleared = [], []
     prior = policy.prior.forward
     policy.prior.forward = lambda x: plans.append(len(hidden_cleared)) or prior(x)
     gru = policy.policy.forward
     policy.policy.forward = lambda x, h=None: hidden_cleared.append(h is None) or gru(x, h)
+    return plans, hidden_cleared
+
+
+def test_replans_every_replan_horizon_and_resets_the_gru():
+    policy = get_policy_class("plato")(make_config("plato", replan_horizon=5))
+    plans, hidden_cleared = trace_plans_and_gru_zeroing(policy)
     obs = observation()
     first = torch.stack([policy.select_action(obs) for _ in range(12)])
     assert plans == [0, 5, 10]
@@ -108,11 +114,7 @@ def test_replans_every_replan_horizon_and_resets_the_gru():
 def test_flush_horizon_zeroes_the_gru_on_its_own_cadence(flush_horizon):
     """The plan still follows ``replan_horizon``; only the GRU state's zeroing moves."""
     policy = get_policy_class("plato")(make_config("plato", replan_horizon=5, flush_horizon=flush_horizon))
-    plans, hidden_cleared = [], []
-    prior = policy.prior.forward
-    policy.prior.forward = lambda x: plans.append(len(hidden_cleared)) or prior(x)
-    gru = policy.policy.forward
-    policy.policy.forward = lambda x, h=None: hidden_cleared.append(h is None) or gru(x, h)
+    plans, hidden_cleared = trace_plans_and_gru_zeroing(policy)
     obs = observation()
     for _ in range(12):
         policy.select_action(obs)

@@ -216,10 +216,12 @@ class Benchmark:
 
     def check_stages(self, keys: list[RunKey]) -> None:
         """Before anything runs: every finished stage of ``keys`` matches this run's settings (or is to be redone)."""
+        stages = [("train", "train.done.json"), ("eval", "eval.done.json")]
+        if self.preset.diagnose_episodes:  # 0: no diagnosis, so a finished one is neither kept nor refused
+            stages.append(("diagnose", "diagnose.json"))
         for key in keys:
-            run = self.run_dir(key)
-            for kind, done in (("train", "train.done.json"), ("eval", "eval.done.json"), ("diagnose", "diagnose.json")):
-                self.kept(run / done, kind, key.name, self.stage_settings(kind, key))
+            for kind, done in stages:
+                self.kept(self.run_dir(key) / done, kind, key.name, self.stage_settings(kind, key))
 
     def stage_settings(self, kind: str, key: RunKey, eval_flags: tuple[str, ...] = ()) -> dict:
         """What makes a stage's result: everything that changes it, nothing that only changes its speed."""

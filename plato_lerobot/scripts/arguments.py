@@ -29,14 +29,24 @@ def kind_weight(text: str) -> tuple[str, float]:
 
 def positive(kind: type):
     """An argparse type: a finite number above 0 (``--steps 0`` trained the config's 100,000 steps)."""
+    return _finite_number(kind, zero_allowed=False)
 
+
+def non_negative(kind: type):
+    """An argparse type: a finite number of 0 or more (a count where 0 means "none")."""
+    return _finite_number(kind, zero_allowed=True)
+
+
+def _finite_number(kind: type, zero_allowed: bool):
     def parse(text: str):
         try:
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not 0 < value < float("inf"):
-            raise argparse.ArgumentTypeError(f"must be above 0 (and finite), got {text}")
+        above_the_floor = value >= 0 if zero_allowed else value > 0  # False for NaN
+        if not (above_the_floor and value < float("inf")):
+            floor = "0 or more" if zero_allowed else "above 0"
+            raise argparse.ArgumentTypeError(f"must be {floor} (and finite), got {text}")
         return value
 
     parse.__name__ = kind.__name__

@@ -46,7 +46,7 @@ from plato_lerobot.benchmark.runner import (
 )
 from plato_lerobot.datasets.lock import DatasetLockedError, ensure_not_being_written, writer_lock
 from plato_lerobot.play.demonstrator import check_kind_weights
-from plato_lerobot.scripts.arguments import kind_weight, positive
+from plato_lerobot.scripts.arguments import kind_weight, non_negative, positive
 from plato_lerobot.worlds.registry import WORLDS, primitive_library
 
 HELDOUT_SEED = 10_000
@@ -76,6 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--hours-of-play", type=positive(float), help="hours of scripted play to record (10 Hz)")
     parser.add_argument("--episodes-per-task", type=positive(int), help="evaluation episodes per task and run")
     parser.add_argument("--eval-batch-size", type=positive(int), help="vectorised envs per lerobot-eval batch")
+    parser.add_argument(
+        "--diagnose-episodes",
+        type=non_negative(int),
+        help="plato-diagnose episodes per task and run (0: no diagnosis, the table first in a slow world)",
+    )
     parser.add_argument("--device", help="cpu / cuda / mps (default: the preset's)")
     parser.add_argument(
         "--segmentation",
@@ -146,6 +151,7 @@ def resolve_preset(args: argparse.Namespace) -> Preset:
         hours_of_play=args.hours_of_play,
         episodes_per_task=args.episodes_per_task,
         eval_batch_size=args.eval_batch_size,
+        diagnose_episodes=args.diagnose_episodes,
         device=args.device,
         seeds=tuple(args.seeds) if args.seeds else None,
         methods=tuple(args.methods) if args.methods else None,

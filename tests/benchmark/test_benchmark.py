@@ -86,6 +86,29 @@ def test_rerun_keeps_finished_runs(smoke):
     assert (out / "runs" / "plato" / "seed0" / "train.done.json").read_text() == before
 
 
+def test_no_diagnosis_keeps_the_runs_and_tables_them_without_it(smoke, capsys):
+    """``--diagnose-episodes 0`` (a slow world's table first): the finished runs are kept, their diagnoses
+    neither rerun nor refused, and the table has no diagnosis."""
+    from plato_lerobot.scripts import plato_benchmark as cli
+
+    out, _ = smoke
+    (out / "results.json").rename(out / "results_diagnosed.json")
+    try:
+        cli.main(
+            ["--world", "block2d", "--preset", "smoke", "--output", str(out), "--no-tsne", "--diagnose-episodes", "0"]
+        )
+        assert capsys.readouterr().out.count("done before") == 6  # 3 trainings and 3 evaluations
+        results = json.loads((out / "results.json").read_text())
+        assert results["preset"]["diagnose_episodes"] == 0 and all(
+            row["diagnose"] is None for row in results["methods"]
+        )
+    finally:
+        (out / "results_diagnosed.json").replace(out / "results.json")
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["--output", str(out), "--diagnose-episodes", "-1"])
+    assert exit_.value.code == 2 and "argument --diagnose-episodes: must be 0 or more" in capsys.readouterr().err
+
+
 @pytest.mark.slow  # ~35 s: a retraining and its evaluation (benchmarks/ablation.py)
 def test_ablation_retrains_with_the_flags_and_tables_both(smoke):
     """benchmarks/ablation.py: the benchmark's PLATO run against PLATO retrained with input_clip, same seed."""

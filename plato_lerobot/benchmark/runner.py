@@ -463,7 +463,7 @@ class Benchmark:
         done = run / f"{label}.done.json"
         settings = self.stage_settings("eval", key, eval_flags)
         if (result := self.kept(done, "eval", f"{key.name} ({label})", settings)) is not None:
-            self.say(f"  eval {key.name}: done before, kept")
+            self.say(f"  eval {key.name}{'' if label == 'eval' else f' ({label})'}: done before, kept")
             return result
         out = run / label
         if out.exists():

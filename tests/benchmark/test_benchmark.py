@@ -171,6 +171,10 @@ def test_test_time_ablation_evaluates_the_benchmarks_checkpoint_again_with_the_f
     assert again["settings"]["eval_flags"] == [flag]
     assert flag in (out / "logs" / "eval+memory_plato_seed0.log").read_text().splitlines()[0]  # lerobot-eval got it
     assert "evaluated again with `--policy.flush_horizon=1000`" in stdout
+    again = run(
+        [sys.executable, script, str(out), "--method", "plato", "--name", "memory", "--test-time", f"--flags={flag}"]
+    )
+    assert "eval plato/seed0 (eval+memory): done before, kept" in again  # a rerun keeps both evaluations
     for flags, refusal in (
         (["--test-time", "--flags=--policy.input_clip=3"], "change what a policy learns"),
         (["--flags=--policy.flush_horizon=5"], "add --test-time"),

@@ -230,11 +230,16 @@ def main() -> None:
     seeds = args.seeds or list(bench.preset.seeds)
     committed = {m: committed_rows(args.baseline_from, m, seeds) for m in args.method} if args.baseline_from else {}
     dataset = bench.play_data("play", bench.preset.hours_of_play, seed=0)  # recorded by the benchmark: kept
-    variant_keys = [RunKey(method, seed, args.name, tuple(args.flags)) for seed in seeds for method in args.method]
+    runs = [(method, seed) for seed in seeds for method in args.method]  # seed-major
     if args.test_time:  # one job per checkpoint: the benchmark's evaluation and the evaluation with the flags
-        keys = [RunKey(key.method, key.seed) for key in variant_keys]
-    else:  # seed-major, each benchmark run (unless committed) before its variant
-        keys = [k for key in variant_keys for k in ([] if committed else [RunKey(key.method, key.seed)]) + [key]]
+        keys = [RunKey(method, seed) for method, seed in runs]
+    else:  # each benchmark run (unless committed) before its variant
+        keys = [
+            key
+            for method, seed in runs
+            for key in ([] if committed else [RunKey(method, seed)])
+            + [RunKey(method, seed, args.name, tuple(args.flags))]
+        ]
 
     def measure(key: RunKey) -> list[dict]:
         if args.test_time:

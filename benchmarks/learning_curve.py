@@ -1,15 +1,25 @@
-"""Learning curve: success against training samples, per method, on one segmented Block2D dataset.
+"""Learning curve: success against training samples, per method, on one segmented play dataset.
 
 Trains each method once with ``lerobot-train`` (a checkpoint every ``--every`` steps) with the
-benchmark's settings for it (configs/block2d/<method>.json), scores every checkpoint with
-``lerobot-eval`` on all tasks, and writes ``<out>/learning_curve.{json,png}``. ``--jobs 2`` trains
-two methods at a time (one core each).
+benchmark's cpu recipe for it (``configs/<world>/<method>.json`` with the preset's learning rate and
+windows per frame for the play methods; ACT and Diffusion Policy keep their configs' own), scores
+every checkpoint with ``lerobot-eval`` on all tasks (the benchmark's evaluation seeds), and writes
+``<out>/learning_curve.{json,png}``. ``--jobs 2`` trains two methods at a time (one core each).
+
+A sample is what one step's loss is averaged over: a window of frames for the play methods, one
+frame with its action chunk for gc_act / gc_diffusion; samples = steps x batch x the checkpoint's
+``windows_per_frame``, so the x axis compares the data each method has seen.
 The training L1 logged at each checkpoint is kept next to success, because on play data a lower
-L1 can mean *more* copying (see docs/notes.md, "The copycat problem")::
+L1 can mean *more* copying (see docs/notes.md, "The copycat problem"). A rerun with the same
+``--out`` keeps finished trainings and evaluations, so a long curve can be resumed::
 
     python benchmarks/learning_curve.py --dataset data/block2d_play_segmented --repo-id local/block2d_play_segmented \\
-        --methods plato play_lmp play_gcbc --steps 3000 --every 750 --batch-size 16 --windows-per-frame 8 \\
-        --lr 3e-3 --jobs 2 --out outputs/curve
+        --methods plato play_lmp play_gcbc --steps 3000 --every 750 --batch-size 16 --jobs 2 --out outputs/curve
+
+    # LeRobot's ACT, beside PLATO's committed curve:
+    python benchmarks/learning_curve.py --dataset ... --repo-id ... --methods gc_act --steps 24000 --every 4000 \\
+        --batch-size 16 --policy-flag=--policy.dim_model=128 --reference docs/results/block2d_cpu_learning_curve.json \\
+        --out outputs/curve_act
 """
 
 from __future__ import annotations
@@ -17,17 +27,20 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from plato_lerobot.benchmark.presets import METHODS
-from plato_lerobot.benchmark.runner import policy_overrides
-
-BIN = Path(sys.executable).parent
-L1_LINE = re.compile(r"step:\S+ .*? l1:(?P<l1>[\d.]+)")
+from plato_lerobot.benchmark.presets import GC_METHODS, METHOD_NAMES, METHODS, preset_for
+from plato_lerobot.benchmark.runner import (
+    L1_LINE,
+    command_path,
+    lerobot_eval_args,
+    parse_eval_info,
+    recipe_flags,
+    trained_windows_per_frame,
+)
+from plato_lerobot.worlds.registry import WORLDS
 
 
 def run(args: list[str], log: Path) -> None:
@@ -35,118 +48,134 @@ def run(args: list[str], log: Path) -> None:
     with log.open("w") as handle:
         done = subprocess.run(args, stdout=handle, stderr=subprocess.STDOUT, env=env)
     if done.returncode:
-        raise SystemExit(f"{args[0]} failed, see {log}")
+        raise SystemExit(f"{Path(args[0]).name} failed, see {log}")
+
+
+def recipe(args):
+    """The cpu preset as this world runs it, with this run's learning rate and windows per frame."""
+    return preset_for("cpu", args.world).with_overrides(optimizer_lr=args.lr, windows_per_frame=args.windows_per_frame)
 
 
 def policy_flags(method: str, args) -> list[str]:
-    """The benchmark's flags for ``method`` (its Block2D config), then this run's lr, k and extras."""
-    flags = [f for f in policy_overrides("block2d", method, "cpu") if not f.startswith("--policy.optimizer_lr=")]
-    return [
-        *flags,
-        f"--policy.optimizer_lr={args.lr}",
-        f"--policy.windows_per_frame={args.windows_per_frame}",
-        *args.policy_flag,
-    ]
+    """The benchmark's flags for ``method`` in this world, then this run's lr and extras.
+
+    The preset's lr is tuned for the play methods only (``recipe_flags`` leaves gc_* theirs); an explicit
+    ``--lr`` is every method's."""
+    flags = recipe_flags(args.world, method, recipe(args))
+    if args.lr is not None and method in GC_METHODS:
+        flags = [f for f in flags if not f.startswith("--policy.optimizer_lr=")] + [f"--policy.optimizer_lr={args.lr}"]
+    return [*flags, *args.policy_flag]
+
+
+def checkpoint(run_dir: Path, step: int, steps: int) -> Path:
+    from lerobot.common.train_utils import get_step_identifier
+
+    return run_dir / "checkpoints" / get_step_identifier(step, steps) / "pretrained_model"
 
 
 def train(method: str, args, out: Path) -> dict[int, float]:
-    run(
-        [
-            str(BIN / "lerobot-train"),
-            f"--policy.type={method}",
-            f"--dataset.repo_id={args.repo_id}",
-            f"--dataset.root={args.dataset}",
-            "--policy.device=cpu",
-            "--policy.push_to_hub=false",
-            f"--batch_size={args.batch_size}",
-            f"--steps={args.steps}",
-            f"--save_freq={args.every}",
-            f"--log_freq={args.every}",
-            "--num_workers=0",
-            f"--seed={args.seed}",
-            f"--output_dir={out}",
-            "--wandb.enable=false",
-            *policy_flags(method, args),
-        ],
-        out.with_suffix(".train.log"),
-    )
-    log = out.with_suffix(".train.log").read_text(errors="replace")
+    """Train once (kept if its last checkpoint and log are there) and read the L1 logged at each checkpoint."""
+    log_path = out.with_suffix(".train.log")
+    if not (checkpoint(out, args.steps, args.steps).exists() and log_path.exists()):
+        run(
+            [
+                command_path("lerobot-train"),
+                f"--policy.type={method}",
+                f"--dataset.repo_id={args.repo_id}",
+                f"--dataset.root={args.dataset}",
+                "--policy.device=cpu",
+                "--policy.push_to_hub=false",
+                f"--batch_size={args.batch_size}",
+                f"--steps={args.steps}",
+                f"--save_freq={args.every}",
+                f"--log_freq={args.every}",
+                "--num_workers=0",
+                f"--seed={args.seed}",
+                f"--output_dir={out}",
+                "--wandb.enable=false",
+                *policy_flags(method, args),
+            ],
+            log_path,
+        )
     # LeRobot rounds the logged step ("2K" for 1500), so the k-th log line is step k * every
-    values = [float(m["l1"]) for m in L1_LINE.finditer(log)]
+    values = [float(m["l1"]) for m in L1_LINE.finditer(log_path.read_text(errors="replace"))]
     return dict(zip(range(args.every, args.steps + 1, args.every), values, strict=False))
 
 
-def evaluate(checkpoint: Path, args, out: Path) -> float:
-    run(
-        [
-            str(BIN / "lerobot-eval"),
-            f"--policy.path={checkpoint}",
-            "--env.type=plato_block2d",
-            "--env.task=all",
-            f"--eval.n_episodes={args.episodes}",
-            "--eval.batch_size=10",
-            "--eval.use_async_envs=false",
-            "--policy.device=cpu",
-            f"--seed={100_000 + args.seed}",
-            f"--output_dir={out}",
-        ],
-        out.with_suffix(".log"),
-    )
-    return json.loads((out / "eval_info.json").read_text())["overall"]["pc_success"]
+def evaluate(model: Path, args, out: Path) -> dict:
+    """Success per task of one checkpoint (kept if its eval_info.json is there)."""
+    info_path = out / "eval_info.json"
+    if not info_path.exists():
+        batch = min(10, args.episodes)
+        run(lerobot_eval_args(model, args.world, "all", args.episodes, batch, out, args.seed), out.with_suffix(".log"))
+    tasks = parse_eval_info(json.loads(info_path.read_text()))["tasks"]
+    return {task: 100.0 * value["success"] for task, value in tasks.items()}
 
 
 def curve(method: str, args) -> list[dict]:
     """Train ``method`` once and score each of its checkpoints."""
-    from lerobot.common.train_utils import get_step_identifier
-
     run_dir = args.out / method
     l1 = train(method, args, run_dir)
+    windows = trained_windows_per_frame(checkpoint(run_dir, args.steps, args.steps))
     points = []
     for step in range(args.every, args.steps + 1, args.every):
-        checkpoint = run_dir / "checkpoints" / get_step_identifier(step, args.steps) / "pretrained_model"
-        success = evaluate(checkpoint, args, args.out / f"{method}_eval_{step}")
-        samples = step * args.batch_size * args.windows_per_frame
-        points.append({"step": step, "samples": samples, "success": success, "l1": l1.get(step)})
-        print(f"{method} step {step}: success {success:.1f} %, l1 {l1.get(step)}", flush=True)
+        tasks = evaluate(checkpoint(run_dir, step, args.steps), args, args.out / f"{method}_eval_{step}")
+        success = sum(tasks.values()) / len(tasks)
+        samples = step * args.batch_size * windows
+        points.append({"step": step, "samples": samples, "success": success, "l1": l1.get(step), "tasks": tasks})
+        print(f"{method} step {step} ({samples:,} samples): success {success:.1f} %, l1 {l1.get(step)}", flush=True)
     return points
 
 
-def plot(curves: dict, path: Path) -> None:
+def plot(curves: dict, reference: dict, path: Path) -> None:
+    """Success and training L1 against samples; ``reference`` curves (another run's file) dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.5))
-    for method, points in curves.items():
-        samples = [p["samples"] for p in points]
-        left.plot(samples, [p["success"] for p in points], marker="o", label=method)
-        right.plot(samples, [p["l1"] for p in points], marker="o", label=method)
-    left.set(xlabel="training samples (windows)", ylabel="success % (all tasks)", title="success")
-    right.set(xlabel="training samples (windows)", ylabel="training L1 (normalised)", title="fit")
-    left.legend()
+    for style, group in (("-", curves), ("--", reference)):
+        for method, points in group.items():
+            samples = [p["samples"] for p in points]
+            label = METHOD_NAMES.get(method, method) + (" (reference)" if style == "--" else "")
+            left.plot(samples, [p["success"] for p in points], style, marker="o", label=label)
+            fitted = [(s, p["l1"]) for s, p in zip(samples, points, strict=True) if p.get("l1") is not None]
+            if fitted:
+                right.plot(*zip(*fitted, strict=True), style, marker="o", label=label)
+    left.set(xlabel="training samples", ylabel="success % (all tasks)", title="success")
+    right.set(xlabel="training samples", ylabel="training L1 (normalised)", title="fit")
+    left.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--world", default="block2d", choices=sorted(WORLDS))
     parser.add_argument("--dataset", type=Path, required=True)
     parser.add_argument("--repo-id", required=True)
     parser.add_argument("--methods", nargs="+", default=["plato", "play_lmp", "play_gcbc"])
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--every", type=int, default=500)
-    parser.add_argument("--batch-size", type=int, default=128)
+    parser.add_argument("--batch-size", type=int, default=16)
     parser.add_argument(
         "--windows-per-frame",
         type=int,
-        default=1,
-        help="--policy.windows_per_frame: windows per loaded frame (samples = steps x batch x k)",
+        default=None,
+        help="--policy.windows_per_frame of the play methods (default: the cpu preset's); gc_* always 1",
     )
-    parser.add_argument("--lr", type=float, default=3e-3)
-    parser.add_argument("--episodes", type=int, default=20, help="evaluation episodes per task")
+    parser.add_argument(
+        "--lr", type=float, default=None, help="every method's lr (default: the cpu preset's; gc_*: their configs')"
+    )
+    parser.add_argument(
+        "--episodes", type=int, default=None, help="evaluation episodes per task (default: the cpu preset's)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--policy-flag", action="append", default=[], help="extra --policy.* flag, repeatable")
+    parser.add_argument(
+        "--reference", type=Path, help="a learning_curve.json whose curves are drawn dashed beside these"
+    )
     parser.add_argument("--jobs", type=int, default=1, help="methods trained at the same time")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
@@ -157,13 +186,27 @@ def main() -> None:
     unknown = [method for method in args.methods if method not in METHODS]
     if unknown:
         parser.error(f"unknown methods {unknown}; choose from {list(METHODS)}")
+    if args.reference is not None and not args.reference.is_file():
+        parser.error(f"--reference {args.reference} does not exist: pass a learning_curve.json")
+    args.episodes = args.episodes or preset_for("cpu", args.world).episodes_per_task
+    return args
+
+
+def main() -> None:
+    args = parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=max(args.jobs, 1)) as pool:
         curves = dict(zip(args.methods, pool.map(lambda method: curve(method, args), args.methods), strict=True))
+    reference = json.loads(args.reference.read_text())["curves"] if args.reference else {}
+    settings = {k: str(v) for k, v in vars(args).items()}
+    flags = {method: policy_flags(method, args) for method in args.methods}
     (args.out / "learning_curve.json").write_text(
-        json.dumps({"args": {k: str(v) for k, v in vars(args).items()}, "curves": curves}, indent=2)
+        json.dumps({"args": settings, "policy_flags": flags, "curves": curves}, indent=2)
     )
-    plot(curves, args.out / "learning_curve.png")
+    plot(curves, reference, args.out / "learning_curve.png")
+    for method, points in curves.items():
+        best = max(points, key=lambda p: p["success"])
+        print(f"{method}: best {best['success']:.1f} % at {best['samples']:,} samples (step {best['step']})")
     print(f"-> {args.out / 'learning_curve.json'}, {args.out / 'learning_curve.png'}")
 
 

@@ -135,6 +135,29 @@ def policy_overrides(world: str, method: str, device: str) -> list[str]:
     return flags
 
 
+def recipe_flags(world: str, method: str, preset: Preset) -> list[str]:
+    """The world's config for ``method`` with the preset's learning rate, as ``--policy.*`` flags.
+
+    The preset's learning rate and windows per frame are tuned for the play methods; ACT and
+    Diffusion Policy (gc_*) keep their own (LeRobot's loader delivers their chunks).
+    """
+    flags = policy_overrides(world, method, preset.device)
+    if method not in PLAY_METHODS:
+        return flags
+    if preset.optimizer_lr is not None:
+        flags = [f for f in flags if not f.startswith("--policy.optimizer_lr=")]
+        flags.append(f"--policy.optimizer_lr={preset.optimizer_lr}")
+    if preset.windows_per_frame > 1:
+        flags.append(f"--policy.windows_per_frame={preset.windows_per_frame}")
+    return flags
+
+
+def trained_windows_per_frame(model: Path) -> int:
+    """Training samples per loaded frame of a trained checkpoint (``windows_per_frame`` in its config.json;
+    1 for a type without the field), so samples = steps x batch x this, whatever flags set it."""
+    return int((read_json(model / "config.json") or {}).get("windows_per_frame", 1))
+
+
 def config_budget(world: str, method: str) -> tuple[int, int]:
     """(steps, batch_size) of the world's config for a method (the paper's scale)."""
     config = read_json(WORLDS[world].config(method)) or {}
@@ -367,24 +390,7 @@ class Benchmark:
         return (self.preset.steps_for(method) or steps), (self.preset.batch_size or batch)
 
     def policy_flags(self, method: str) -> list[str]:
-        """The world's config for ``method`` with the preset's learning rate, as ``--policy.*`` flags.
-
-        The preset's learning rate and windows per frame are tuned for the play methods; ACT and
-        Diffusion Policy (gc_*) keep their own (LeRobot's loader delivers their chunks).
-        """
-        flags = policy_overrides(self.world, method, self.preset.device)
-        if method not in PLAY_METHODS:
-            return flags
-        if self.preset.optimizer_lr is not None:
-            flags = [f for f in flags if not f.startswith("--policy.optimizer_lr=")]
-            flags.append(f"--policy.optimizer_lr={self.preset.optimizer_lr}")
-        if self.preset.windows_per_frame > 1:
-            flags.append(f"--policy.windows_per_frame={self.preset.windows_per_frame}")
-        return flags
-
-    def windows_per_frame(self, method: str) -> int:
-        """Training samples per loaded frame: the preset's for the play methods, 1 for gc_* (one chunk per frame)."""
-        return self.preset.windows_per_frame if method in PLAY_METHODS else 1
+        return recipe_flags(self.world, method, self.preset)
 
     def train(self, key: RunKey, dataset: tuple[Path, str]) -> dict:
         run = self.run_dir(key)
@@ -436,7 +442,7 @@ class Benchmark:
         log_name = f"train_{key.folder}_seed{key.seed}"
         text, seconds = self.execute(f"train {key.name}", args, log_name, progress=True)
         l1 = [float(m["l1"]) for line in text.splitlines() if (m := L1_LINE.search(line))]
-        windows = self.windows_per_frame(key.method)
+        windows = trained_windows_per_frame(self.checkpoint(key))
         result = {
             "method": key.method,
             "seed": key.seed,
@@ -549,24 +555,41 @@ class Benchmark:
     def eval_args(
         self, key: RunKey, task: str, n: int, batch: int, out: Path, eval_flags: tuple[str, ...] = ()
     ) -> list[str]:
-        return [
-            command_path("lerobot-eval"),
-            f"--policy.path={self.checkpoint(key)}",
-            f"--env.type={self.env_type}",
-            f"--env.task={task}",
-            f"--eval.n_episodes={n}",
-            f"--eval.batch_size={batch}",
-            # Async envs spawn one forkserver process per env and task: minutes of imports on 2 cores.
-            "--eval.use_async_envs=false",
-            f"--policy.device={self.preset.device}",
-            f"--output_dir={out}",
-            f"--seed={100_000 + key.seed}",
-            *eval_flags,
-        ]
+        return lerobot_eval_args(
+            self.checkpoint(key), self.world, task, n, batch, out, key.seed, self.preset.device, eval_flags
+        )
 
     @property
     def tasks(self) -> list[str]:
         return list(WORLDS[self.world].tasks())
+
+
+def lerobot_eval_args(
+    checkpoint: Path,
+    world: str,
+    task: str,
+    n: int,
+    batch: int,
+    out: Path,
+    seed: int,
+    device: str = "cpu",
+    eval_flags: tuple[str, ...] = (),
+) -> list[str]:
+    """``lerobot-eval`` of a checkpoint on the benchmark's evaluation seeds: training seed k starts at 100000 + k."""
+    return [
+        command_path("lerobot-eval"),
+        f"--policy.path={checkpoint}",
+        f"--env.type={WORLDS[world].env_type}",
+        f"--env.task={task}",
+        f"--eval.n_episodes={n}",
+        f"--eval.batch_size={batch}",
+        # Async envs spawn one forkserver process per env and task: minutes of imports on 2 cores.
+        "--eval.use_async_envs=false",
+        f"--policy.device={device}",
+        f"--output_dir={out}",
+        f"--seed={100_000 + seed}",
+        *eval_flags,
+    ]
 
 
 def throughput(log: str, samples: int, steps: int, seconds: float) -> dict:

@@ -185,6 +185,55 @@ def test_test_time_ablation_evaluates_the_benchmarks_checkpoint_again_with_the_f
         assert refused.returncode != 0 and refusal in refused.stderr
 
 
+@pytest.mark.slow  # ~60 s: gc_act trained 4 steps, both checkpoints evaluated (benchmarks/learning_curve.py)
+def test_learning_curve_counts_a_lerobot_policys_samples_and_keeps_finished_points(smoke, tmp_path):
+    """benchmarks/learning_curve.py on the smoke play: gc_act's samples are steps x batch x its checkpoint's
+    windows_per_frame (the play methods' preset value does not reach it), the extra --policy flags reach its
+    config, per-task success is kept, and a rerun keeps the training and both evaluations."""
+    out, _ = smoke
+    curve_dir = tmp_path / "curve"
+    command = [
+        sys.executable,
+        str(REPO / "benchmarks" / "learning_curve.py"),
+        "--dataset",
+        str(out / "data" / "play_segmented"),
+        "--repo-id",
+        "local/block2d_play_segmented",
+        "--methods",
+        "gc_act",
+        "--steps",
+        "4",
+        "--every",
+        "2",
+        "--batch-size",
+        "4",
+        "--episodes",
+        "1",
+        "--policy-flag=--policy.dim_model=64",
+        "--policy-flag=--policy.windows_per_frame=2",
+        "--out",
+        str(curve_dir),
+    ]
+    stdout = run(command)
+    report = json.loads((curve_dir / "learning_curve.json").read_text())
+    points = report["curves"]["gc_act"]
+    assert [(p["step"], p["samples"]) for p in points] == [(2, 16), (4, 32)]
+    assert all(sorted(p["tasks"]) == sorted(TASKS) for p in points)
+    assert "--policy.windows_per_frame=8" not in report["policy_flags"]["gc_act"]
+    config = json.loads(
+        (curve_dir / "gc_act" / "checkpoints" / "000004" / "pretrained_model" / "config.json").read_text()
+    )
+    assert config["type"] == "gc_act" and config["dim_model"] == 64 and config["windows_per_frame"] == 2
+    assert (curve_dir / "learning_curve.png").read_bytes()[:8] == PNG and "gc_act: best" in stdout
+    trained = (
+        (curve_dir / "gc_act" / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors").stat().st_mtime
+    )
+    run(command)
+    assert (
+        curve_dir / "gc_act" / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors"
+    ).stat().st_mtime == trained
+
+
 def test_the_example_loads_the_shipped_plato_with_no_arguments(tmp_path):
     """A fresh clone's `python examples/pretrained_plato.py` rolls out the PLATO in pretrained/block2d/plato."""
     env = {key: value for key, value in os.environ.items() if key != "PLATO_CHECKPOINT"}

@@ -201,9 +201,10 @@ def test_training_goal_and_noise_act_on_their_parts_only(play, policy_type):
             "index": torch.tensor([0, 5, 50, 100]),
         }
 
-    def policy(**kwargs):
+    def policy(**kwargs):  # on the batch LeRobot's loader built (not from memory: that is the next test's)
+        config_class = PreTrainedConfig.get_choice_class(policy_type)
         return make_policy(
-            PreTrainedConfig.get_choice_class(policy_type)(device="cpu", push_to_hub=False, **kwargs), ds_meta=meta
+            config_class(device="cpu", push_to_hub=False, chunks_from_memory=False, **kwargs), ds_meta=meta
         )
 
     original = batch()
@@ -238,6 +239,66 @@ def test_training_goal_and_noise_act_on_their_parts_only(play, policy_type):
     assert torch.equal(robot[OBS_ENV_STATE], original[OBS_ENV_STATE])
     loss, _ = policy(state_noise_std=0.1).forward({**batch(), **action_batch(policy_type)})
     assert torch.isfinite(loss)
+
+
+def lerobot_loader_batch(policy_type: str, meta, anchors: list[int], **kwargs) -> tuple[dict, object]:
+    """Frames ``anchors`` through LeRobot's loader (the model's own delta timestamps) and the policy's
+    preprocessor, as lerobot-train feeds them, and a policy trained that way."""
+    from lerobot.datasets import LeRobotDataset
+    from lerobot.datasets.factory import resolve_delta_timestamps
+    from torch.utils.data import default_collate
+
+    config = PreTrainedConfig.get_choice_class(policy_type)(
+        device="cpu", push_to_hub=False, chunks_from_memory=False, **kwargs
+    )
+    policy = make_policy(config, ds_meta=meta)
+    dataset = LeRobotDataset("local/segmented", root=meta.root, delta_timestamps=resolve_delta_timestamps(config, meta))
+    preprocessor, _ = make_pre_post_processors(config, dataset_stats=meta.stats)
+    return preprocessor(default_collate([dataset[i] for i in anchors])), policy
+
+
+@pytest.mark.parametrize("policy_type", GC_TYPES)
+def test_training_samples_from_memory_equal_lerobots_loader(play, policy_type):
+    """chunks_from_memory (the default): the batch built from the columns in memory is LeRobot's loader plus the
+    preprocessor, key by key, at episode starts and ends (clamped frames, pads) too; and the loss on it is the same."""
+    meta = metadata(play)
+    ends = np.cumsum([meta.episodes[e]["length"] for e in range(meta.total_episodes)])
+    anchors = sorted({0, 1, int(ends[0]) - 1, int(ends[0]), int(ends[0]) + 1, int(ends[1]) - 2, int(ends[-1]) - 1, 77})
+    expected, loader = lerobot_loader_batch(policy_type, meta, anchors, goal_source="dataset")
+    memory = make_policy(
+        PreTrainedConfig.get_choice_class(policy_type)(device="cpu", push_to_hub=False, goal_source="dataset"),
+        ds_meta=meta,
+    )
+    assert memory.config.action_delta_indices is None and loader.config.action_delta_indices is not None
+    built = memory.chunks.batch(np.asarray(anchors))
+    for key in (OBS_STATE, OBS_ENV_STATE, ACTION, "action_is_pad"):
+        assert built[key].shape == expected[key].shape, key
+        torch.testing.assert_close(built[key], expected[key], rtol=1e-6, atol=1e-6, msg=key)
+    assert expected["action_is_pad"].any() and not expected["action_is_pad"].all()  # the last frames' chunks pad
+    loader.load_state_dict(memory.state_dict())
+    losses = []
+    for policy, batch in ((loader, expected), (memory, {"index": torch.tensor(anchors)})):
+        torch.manual_seed(0)
+        losses.append(policy.forward(batch)[0].item())
+    assert losses[0] == pytest.approx(losses[1], rel=1e-5)
+
+
+def test_windows_per_frame_draws_extra_samples_from_the_frames_lerobot_samples(play):
+    meta = metadata(play)
+    config = PreTrainedConfig.get_choice_class("gc_diffusion")(device="cpu", push_to_hub=False, windows_per_frame=3)
+    policy = make_policy(config, ds_meta=meta)
+    loaded = torch.tensor([3, 40, 200, 310])
+    batch = policy.goal_conditioned_batch({"index": loaded})
+    assert batch[OBS_STATE].shape == (12, 2, ROBOT) and batch[ACTION].shape[:2] == (12, 16)
+    assert torch.equal(batch["index"][:4], loaded)
+    ends = np.cumsum([meta.episodes[e]["length"] for e in range(meta.total_episodes)])
+    extra = batch["index"][4:].numpy()
+    assert all(np.searchsorted(ends, t, side="right") == np.searchsorted(ends, t + 7, side="right") for t in extra)
+    assert torch.equal(policy.goal_conditioned_batch({"index": loaded})[ACTION], batch[ACTION])  # seeded by the frames
+    with pytest.raises(ValueError, match="chunks_from_memory=true"):
+        PreTrainedConfig.get_choice_class("gc_act")(windows_per_frame=2, chunks_from_memory=False)
+    with pytest.raises(RuntimeError, match="chunks_from_memory=false"):  # no dataset_meta: nothing in memory
+        get_policy_class("gc_act")(make_config("gc_act")).forward({"index": loaded})
 
 
 def action_batch(policy_type: str) -> dict:
@@ -465,7 +526,6 @@ def test_benchmark_knows_the_gc_methods_and_keeps_the_play_presets_to_the_play_m
     gc_flags = bench.policy_flags("gc_act")  # configs/block2d/gc_act.json's, not the preset's
     assert "--policy.optimizer_lr=0.0001" in gc_flags and "--policy.chunk_size=20" in gc_flags
     assert not any(f == "--policy.optimizer_lr=0.003" or "windows_per_frame" in f for f in gc_flags)
-    assert bench.windows_per_frame("gc_diffusion") == 1 and bench.windows_per_frame("plato") == 8
 
 
 @pytest.mark.slow

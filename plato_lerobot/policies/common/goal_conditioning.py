@@ -54,6 +54,7 @@ from torch import Tensor
 
 from plato_lerobot.datasets.integrity import NonFiniteDataError, non_finite_message
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.chunks import MemoryChunks
 from plato_lerobot.policies.common.noise import gaussian
 from plato_lerobot.policies.common.processing import normalising_stats
 
@@ -133,33 +134,46 @@ class GoalConditionedTraining:
 
     def setup_goal_training(self, dataset_meta, dataset_stats) -> None:
         self.hindsight: HindsightGoals | None = None
+        self.chunks: MemoryChunks | None = None
         if dataset_meta is not None:
             from plato_lerobot.policies.common.sampler import require_segmented
             from plato_lerobot.policies.common.world_layout import check_training_env
 
             require_segmented(dataset_meta.features, dataset_meta.root, dataset_meta.repo_id)
             check_training_env(dataset_meta)  # the world it evaluates in is the dataset's, before any step
+            stats = dataset_stats if dataset_stats is not None else dataset_meta.stats
+            stats = normalising_stats(stats, self.config.goal_statistics)
             if self.config.goal_source == "hindsight":
-                stats = dataset_stats if dataset_stats is not None else dataset_meta.stats
-                stats = normalising_stats(stats, self.config.goal_statistics)
                 self.hindsight = HindsightGoals(dataset_meta.root, self.config, stats)
+            if self.config.chunks_from_memory:
+                self.chunks = MemoryChunks(dataset_meta.root, self.config, stats)
         # lerobot-train seeds torch before making the policy: draws follow --seed.
         self._seed = torch.initial_seed()
         self._fallback_rng = np.random.default_rng(self._seed)
 
     def goal_conditioned_batch(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        """The training batch with the hindsight goal in place of the column's, and the noise."""
+        """The training batch (from memory: :mod:`.chunks`) with the hindsight goal in place of the column's,
+        and the noise."""
         hindsight = self.config.goal_source == "hindsight"
         noisy = self.config.state_noise_std > 0.0 and self.config.state_noise_keys
-        window = batch[OBS_ENV_STATE].dim() == 3  # diffusion: (B, n_obs_steps, o + g)
-        if not hindsight and not noisy and not window:
-            return batch
         anchors = batch.get("index")
+        if self.config.chunks_from_memory and (self.chunks is None or anchors is None):
+            raise RuntimeError(
+                f"{self.name} with chunks_from_memory builds its training samples from the dataset on disk: build "
+                "it with dataset_meta (lerobot-train does) and batches with 'index', or use "
+                "--policy.chunks_from_memory=false."
+            )
         if anchors is not None:
             anchors = anchors.detach().cpu().numpy().reshape(-1).astype(np.int64)
             rng = np.random.default_rng([self._seed, *anchors.tolist()])
         else:
             rng = self._fallback_rng
+        if self.chunks is not None:
+            anchors = self.chunks.draw_anchors(anchors, rng, self.config.windows_per_frame)
+            batch = self.chunks.batch(anchors)
+        window = batch[OBS_ENV_STATE].dim() == 3  # diffusion: (B, n_obs_steps, o + g)
+        if not hindsight and not noisy and not window:
+            return batch
         batch = dict(batch)
         o = self.config.object_dim
         state, objects = batch[OBS_STATE], batch[OBS_ENV_STATE].clone()

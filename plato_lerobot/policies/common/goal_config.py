@@ -35,6 +35,13 @@ class GoalConditioning:
         state_noise_keys: which inputs get the noise: any of ``observation.state``,
             ``observation.environment_state`` (the object part only) and ``observation.goal`` (the
             appended goal part).
+        chunks_from_memory: build each training sample (the action chunk, Diffusion's observation
+            frames) from the dataset's columns read once into memory, instead of LeRobot's per-item
+            queries: the same frames, pads and normalisation, 4-14 ms less per frame on one CPU core
+            (:mod:`plato_lerobot.policies.common.chunks`). False: LeRobot's loader, as plain ACT.
+        windows_per_frame: training samples per frame LeRobot's loader delivers (needs
+            ``chunks_from_memory``): the network sees ``batch_size x windows_per_frame`` samples, the
+            extra ones drawn uniformly from the play, as the play methods' field of the same name.
     """
 
     goal_source: str = "hindsight"
@@ -42,6 +49,8 @@ class GoalConditioning:
     hindsight_horizon: int = 20
     state_noise_std: float = 0.0
     state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
+    chunks_from_memory: bool = True
+    windows_per_frame: int = 1
 
     def __post_init__(self):
         super().__post_init__()
@@ -54,6 +63,33 @@ class GoalConditioning:
                 f"hindsight_horizon must be >= 2 (a goal at least 1 step ahead), got {self.hindsight_horizon}."
             )
         check_noise_options(self.state_noise_std, self.state_noise_keys)
+        if self.windows_per_frame < 1:
+            raise ValueError(f"windows_per_frame must be >= 1, got {self.windows_per_frame}.")
+        if self.windows_per_frame > 1 and not self.chunks_from_memory:
+            raise ValueError(
+                f"windows_per_frame={self.windows_per_frame} draws its extra samples from memory: set "
+                "--policy.chunks_from_memory=true, or windows_per_frame=1 for LeRobot's loader."
+            )
+
+    # LeRobot's loader reads these to fetch chunks; from memory it fetches single frames and
+    # MemoryChunks applies the model's own deltas (chunk_*_deltas).
+    @property
+    def observation_delta_indices(self) -> list[int] | None:
+        return None if self.chunks_from_memory else self.chunk_observation_deltas
+
+    @property
+    def action_delta_indices(self) -> list[int] | None:
+        return None if self.chunks_from_memory else self.chunk_action_deltas
+
+    @property
+    def chunk_observation_deltas(self) -> list[int] | None:
+        """The observation frames the model reads, relative to the current one (ACT: None, the current frame)."""
+        return super().observation_delta_indices
+
+    @property
+    def chunk_action_deltas(self) -> list[int]:
+        """The actions the model is trained to predict, relative to the current frame."""
+        return super().action_delta_indices
 
     @property
     def env_state_feature(self) -> PolicyFeature | None:

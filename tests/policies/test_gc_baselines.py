@@ -295,10 +295,38 @@ def test_windows_per_frame_draws_extra_samples_from_the_frames_lerobot_samples(p
     extra = batch["index"][4:].numpy()
     assert all(np.searchsorted(ends, t, side="right") == np.searchsorted(ends, t + 7, side="right") for t in extra)
     assert torch.equal(policy.goal_conditioned_batch({"index": loaded})[ACTION], batch[ACTION])  # seeded by the frames
-    with pytest.raises(ValueError, match="chunks_from_memory=true"):
-        PreTrainedConfig.get_choice_class("gc_act")(windows_per_frame=2, chunks_from_memory=False)
+    for option in ({"windows_per_frame": 2}, {"changepoint_weight": 30.0}):
+        with pytest.raises(ValueError, match="chunks_from_memory=true"):
+            PreTrainedConfig.get_choice_class("gc_act")(chunks_from_memory=False, **option)
     with pytest.raises(RuntimeError, match="chunks_from_memory=false"):  # no dataset_meta: nothing in memory
         get_policy_class("gc_act")(make_config("gc_act")).forward({"index": loaded})
+
+
+def test_changepoint_weight_draws_the_frames_where_the_action_changes_that_much_more_often(play):
+    """changepoint_weight w: a frame whose action differs from the previous one is drawn w times as often as
+    another (the chunk form of the play methods' loss weight), measured over many draws; w = 1 keeps
+    LeRobot's frames."""
+    from plato_lerobot.datasets.frames import read_columns
+    from plato_lerobot.policies.common.batching import action_changepoints
+
+    meta = metadata(play)
+    columns, offsets = read_columns(play["segmented"], [ACTION])
+    changes = action_changepoints(columns[ACTION], offsets)
+
+    def chunks(weight: float):
+        config_class = PreTrainedConfig.get_choice_class("gc_act")
+        return make_policy(
+            config_class(device="cpu", push_to_hub=False, changepoint_weight=weight), ds_meta=meta
+        ).chunks
+
+    loaded = np.arange(64)
+    assert np.array_equal(chunks(1.0).draw_anchors(loaded, np.random.default_rng(0), 1), loaded)
+    weighted = chunks(30.0)
+    share = weighted.changepoint_share
+    assert 0.01 < share < 0.5  # scripted play holds a waypoint for a stage: few frames change it
+    drawn = weighted.draw_anchors(loaded, np.random.default_rng(0), 500)
+    assert len(drawn) == 64 * 500
+    assert abs(changes[drawn].mean() - 30.0 * share / (30.0 * share + 1.0 - share)) < 0.02
 
 
 def action_batch(policy_type: str) -> dict:

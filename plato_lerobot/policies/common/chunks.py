@@ -20,6 +20,13 @@ A test holds a batch from memory equal to LeRobot's loader followed by the polic
 delivered, then (k - 1) x B more drawn uniformly from the frames that sampler draws from (each
 episode without its last ``drop_n_last_frames``), as the play methods' windows per frame. k = 1
 trains on exactly the frames, goals and noise that LeRobot's own loader would give.
+
+``changepoint_weight`` w != 1 draws all k x B frames with a frame whose action differs from the
+previous frame's (a stage or an episode starts) w times as likely as any other, the loaded frames
+only seeding the draw. That is the chunk losses' form of the play methods' changepoint weight: there
+such a frame's loss counts w times in its window's mean; here its chunk is drawn w times as often,
+which in expectation weights the batch mean the same way, with LeRobot's ACT and Diffusion losses
+left as they are.
 """
 
 from __future__ import annotations
@@ -34,6 +41,7 @@ from torch import Tensor
 from plato_lerobot.datasets.frames import read_columns
 from plato_lerobot.datasets.integrity import NonFiniteDataError, non_finite_message
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.batching import action_changepoints
 
 OBSERVATIONS = (OBS_STATE, OBS_ENV_STATE, OBS_GOAL)
 
@@ -51,6 +59,10 @@ class MemoryChunks:
         self.end = np.repeat(offsets[1:], lengths).astype(np.int64)  # and its end (exclusive)
         drop = int(getattr(config, "drop_n_last_frames", 0))
         self.drawable = np.flatnonzero(np.arange(len(episode)) < self.end - drop)  # LeRobot's sampler's frames
+        changes = action_changepoints(columns[ACTION], offsets)[self.drawable]
+        self.changepoint_share = float(changes.mean())
+        self.changepoint_weight = float(config.changepoint_weight)
+        self.cumulative_weight = np.cumsum(np.where(changes, self.changepoint_weight, 1.0))
         features = {key: config.input_features[key] for key in OBSERVATIONS}
         features[ACTION] = config.output_features[ACTION]
         normalise = NormalizerProcessorStep(features=features, norm_map=config.normalization_mapping, stats=stats)
@@ -75,12 +87,20 @@ class MemoryChunks:
         return torch.from_numpy(np.clip(wanted, first, end - 1)), torch.from_numpy(pad)
 
     def draw_anchors(self, loaded: np.ndarray, rng: np.random.Generator, windows_per_frame: int) -> np.ndarray:
-        """The loaded frames, then ``(windows_per_frame - 1) x B`` more drawn uniformly with ``rng`` (none drawn,
-        and ``rng`` untouched, for 1: the goals and noise drawn next are those of LeRobot's loader)."""
+        """The training frames for ``loaded`` (B,): with changepoint weight 1 the loaded frames, then
+        ``(windows_per_frame - 1) x B`` more drawn uniformly (none drawn, and ``rng`` untouched, for 1: the goals
+        and noise drawn next are those of LeRobot's loader); otherwise ``windows_per_frame x B`` weighted draws."""
+        if self.changepoint_weight != 1.0:
+            return self.weighted_draw(rng, windows_per_frame * len(loaded))
         if windows_per_frame == 1:
             return loaded
         extra = rng.choice(self.drawable, size=(windows_per_frame - 1) * len(loaded))
         return np.concatenate([loaded, extra]).astype(np.int64)
+
+    def weighted_draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` drawable frames, a changepoint ``changepoint_weight`` times as likely as another frame."""
+        at = np.searchsorted(self.cumulative_weight, rng.random(n) * self.cumulative_weight[-1], side="right")
+        return self.drawable[np.minimum(at, len(self.drawable) - 1)]
 
     def batch(self, anchors: np.ndarray) -> dict[str, Tensor]:
         """The preprocessed training batch LeRobot would give for frames ``anchors``: robot state, object state

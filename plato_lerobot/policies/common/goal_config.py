@@ -42,6 +42,10 @@ class GoalConditioning:
         windows_per_frame: training samples per frame LeRobot's loader delivers (needs
             ``chunks_from_memory``): the network sees ``batch_size x windows_per_frame`` samples, the
             extra ones drawn uniformly from the play, as the play methods' field of the same name.
+        changepoint_weight: 1 (default): LeRobot's frames, uniform over the play. w > 1: the frames
+            whose action differs from the previous frame's are drawn w times as often as the others
+            (needs ``chunks_from_memory``), the chunk losses' form of the play methods' loss weight of
+            the same name (30 there; :mod:`plato_lerobot.policies.common.chunks`). Not yet ablated.
     """
 
     goal_source: str = "hindsight"
@@ -51,6 +55,7 @@ class GoalConditioning:
     state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
     chunks_from_memory: bool = True
     windows_per_frame: int = 1
+    changepoint_weight: float = 1.0
 
     def __post_init__(self):
         super().__post_init__()
@@ -65,11 +70,17 @@ class GoalConditioning:
         check_noise_options(self.state_noise_std, self.state_noise_keys)
         if self.windows_per_frame < 1:
             raise ValueError(f"windows_per_frame must be >= 1, got {self.windows_per_frame}.")
-        if self.windows_per_frame > 1 and not self.chunks_from_memory:
-            raise ValueError(
-                f"windows_per_frame={self.windows_per_frame} draws its extra samples from memory: set "
-                "--policy.chunks_from_memory=true, or windows_per_frame=1 for LeRobot's loader."
-            )
+        if self.changepoint_weight <= 0.0:
+            raise ValueError(f"changepoint_weight must be > 0, got {self.changepoint_weight}.")
+        for name, value, plain in (
+            ("windows_per_frame", self.windows_per_frame, 1),
+            ("changepoint_weight", self.changepoint_weight, 1.0),
+        ):
+            if value != plain and not self.chunks_from_memory:
+                raise ValueError(
+                    f"{name}={value} draws its training frames from memory: set --policy.chunks_from_memory=true, "
+                    f"or {name}={plain} for LeRobot's loader."
+                )
 
     # LeRobot's loader reads these to fetch chunks; from memory it fetches single frames and
     # MemoryChunks applies the model's own deltas (chunk_*_deltas).

@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from unittest import mock
 
 import gymnasium as gym
 import numpy as np
@@ -32,6 +33,7 @@ from plato_lerobot import features as F
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.batching import Windows
 from plato_lerobot.policies.common.goal_conditioning import AppendGoalStep, HindsightGoals
+from plato_lerobot.policies.common.sampler import EpisodeSelectionError
 from plato_lerobot.worlds.lerobot_envs import ObjectStateNoise, env_config_class
 from plato_lerobot.worlds.registry import WORLDS
 
@@ -298,6 +300,14 @@ def test_windows_per_frame_draws_extra_samples_from_the_frames_lerobot_samples(p
     for option in ({"windows_per_frame": 2}, {"changepoint_weight": 30.0}):
         with pytest.raises(ValueError, match="chunks_from_memory=true"):
             PreTrainedConfig.get_choice_class("gc_act")(chunks_from_memory=False, **option)
+        # it draws frames of every episode, so a subset asked of LeRobot is refused, with the command that makes it
+        with (
+            mock.patch.object(sys, "argv", ["lerobot-train", "--dataset.episodes=[0,2]"]),
+            pytest.raises(EpisodeSelectionError, match="lerobot-edit-dataset"),
+        ):
+            make_policy(
+                PreTrainedConfig.get_choice_class("gc_act")(device="cpu", push_to_hub=False, **option), ds_meta=meta
+            )
     with pytest.raises(RuntimeError, match="chunks_from_memory=false"):  # no dataset_meta: nothing in memory
         get_policy_class("gc_act")(make_config("gc_act")).forward({"index": loaded})
 

@@ -136,7 +136,7 @@ class GoalConditionedTraining:
         self.hindsight: HindsightGoals | None = None
         self.chunks: MemoryChunks | None = None
         if dataset_meta is not None:
-            from plato_lerobot.policies.common.sampler import require_segmented
+            from plato_lerobot.policies.common.sampler import refuse_episode_selection, require_segmented
             from plato_lerobot.policies.common.world_layout import check_training_env
 
             require_segmented(dataset_meta.features, dataset_meta.root, dataset_meta.repo_id)
@@ -147,6 +147,8 @@ class GoalConditionedTraining:
                 self.hindsight = HindsightGoals(dataset_meta.root, self.config, stats)
             if self.config.chunks_from_memory:
                 self.chunks = MemoryChunks(dataset_meta.root, self.config, stats)
+            if self.config.windows_per_frame > 1 or self.config.changepoint_weight != 1.0:
+                refuse_episode_selection(dataset_meta.root, dataset_meta.repo_id)  # it draws frames of every episode
         # lerobot-train seeds torch before making the policy: draws follow --seed.
         self._seed = torch.initial_seed()
         self._fallback_rng = np.random.default_rng(self._seed)

@@ -174,8 +174,8 @@ def refuse_episode_selection(root: Path | str, repo_id: str = "") -> None:
         json.dumps(splits),
     ]
     raise EpisodeSelectionError(
-        f"lerobot-train {option}={value} cannot be honoured by the play policies: LeRobot applies it to the frames it "
-        f"loads, but the policy draws its training windows itself from every episode of {repo_id} on disk (lerobot-train "
+        f"lerobot-train {option}={value} cannot be honoured by a policy that draws its own training samples: LeRobot "
+        f"applies it to the frames it loads, but the policy draws from every episode of {repo_id} on disk (lerobot-train "
         "passes it the dataset's metadata, never the selection). Make the subset a dataset of its own and train on it, "
         f"without {option}:\n"
         f"  {shlex.join(edit)}\n"

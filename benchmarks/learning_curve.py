@@ -139,10 +139,10 @@ def plot(curves: dict, reference: dict, path: Path) -> None:
         for method, points in group.items():
             samples = [p["samples"] for p in points]
             label = METHOD_NAMES.get(method, method) + (" (reference)" if style == "--" else "")
-            left.plot(samples, [p["success"] for p in points], style, marker="o", label=label)
+            (line,) = left.plot(samples, [p["success"] for p in points], style, marker="o", label=label)
             fitted = [(s, p["l1"]) for s, p in zip(samples, points, strict=True) if p.get("l1") is not None]
-            if fitted:
-                right.plot(*zip(*fitted, strict=True), style, marker="o", label=label)
+            if fitted:  # the method's colour from the success panel (Diffusion Policy logs no L1)
+                right.plot(*zip(*fitted, strict=True), style, marker="o", color=line.get_color())
     left.set(xlabel="training samples", ylabel="success % (all tasks)", title="success")
     right.set(xlabel="training samples", ylabel="training L1 (normalised)", title="fit")
     left.legend(fontsize=7)

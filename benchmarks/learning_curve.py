@@ -40,6 +40,7 @@ from plato_lerobot.benchmark.runner import (
     recipe_flags,
     trained_windows_per_frame,
 )
+from plato_lerobot.scripts.arguments import positive
 from plato_lerobot.worlds.registry import WORLDS
 
 
@@ -76,7 +77,13 @@ def checkpoint(run_dir: Path, step: int, steps: int) -> Path:
 def train(method: str, args, out: Path) -> dict[int, float]:
     """Train once (kept if its last checkpoint and log are there) and read the L1 logged at each checkpoint."""
     log_path = out.with_suffix(".train.log")
-    if not (checkpoint(out, args.steps, args.steps).exists() and log_path.exists()):
+    if checkpoint(out, args.steps, args.steps).exists() and log_path.exists():
+        print(f"{method}: trained before, kept ({out})", flush=True)
+    else:
+        print(
+            f"{method}: training {args.steps} steps x batch {args.batch_size} (progress: tail -f {log_path})",
+            flush=True,
+        )
         run(
             [
                 command_path("lerobot-train"),
@@ -156,30 +163,33 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--dataset", type=Path, required=True)
     parser.add_argument("--repo-id", required=True)
     parser.add_argument("--methods", nargs="+", default=["plato", "play_lmp", "play_gcbc"])
-    parser.add_argument("--steps", type=int, default=3000)
-    parser.add_argument("--every", type=int, default=500)
-    parser.add_argument("--batch-size", type=int, default=16)
+    parser.add_argument("--steps", type=positive(int), default=3000)
+    parser.add_argument("--every", type=positive(int), default=500)
+    parser.add_argument("--batch-size", type=positive(int), default=16)
     parser.add_argument(
         "--windows-per-frame",
-        type=int,
+        type=positive(int),
         default=None,
         help="--policy.windows_per_frame of the play methods (default: the cpu preset's); gc_* always 1",
     )
     parser.add_argument(
-        "--lr", type=float, default=None, help="every method's lr (default: the cpu preset's; gc_*: their configs')"
+        "--lr",
+        type=positive(float),
+        default=None,
+        help="every method's lr (default: the cpu preset's; gc_*: their configs')",
     )
     parser.add_argument(
-        "--episodes", type=int, default=None, help="evaluation episodes per task (default: the cpu preset's)"
+        "--episodes", type=positive(int), default=None, help="evaluation episodes per task (default: the cpu preset's)"
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--policy-flag", action="append", default=[], help="extra --policy.* flag, repeatable")
     parser.add_argument(
         "--reference", type=Path, help="a learning_curve.json whose curves are drawn dashed beside these"
     )
-    parser.add_argument("--jobs", type=int, default=1, help="methods trained at the same time")
+    parser.add_argument("--jobs", type=positive(int), default=1, help="methods trained at the same time")
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args()
-    if args.every < 1 or args.steps < args.every or args.steps % args.every:
+    if args.steps < args.every or args.steps % args.every:
         parser.error(f"--steps ({args.steps}) must be a positive multiple of --every ({args.every})")
     if not (args.dataset / "meta" / "info.json").exists():
         parser.error(f"{args.dataset} is not a LeRobotDataset: pass plato-segment's --output")
@@ -195,7 +205,7 @@ def parse_args() -> argparse.Namespace:
 def main() -> None:
     args = parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    with ThreadPoolExecutor(max_workers=max(args.jobs, 1)) as pool:
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         curves = dict(zip(args.methods, pool.map(lambda method: curve(method, args), args.methods), strict=True))
     reference = json.loads(args.reference.read_text())["curves"] if args.reference else {}
     settings = {k: str(v) for k, v in vars(args).items()}

@@ -19,6 +19,7 @@ from plato_lerobot.policies.common.sampler import (
     InteractionSampler,
     NotSegmentedError,
     PlayFrames,
+    ShortEpisodesError,
     WindowSampler,
 )
 
@@ -90,11 +91,20 @@ def reference_plato(interactions, goal_mode: str) -> dict[tuple, Fraction]:
 
 
 def reference_windows(lengths: np.ndarray, offsets: np.ndarray, mode: str) -> dict[tuple, Fraction]:
-    """Exact P(window start) of the fixed-H sampler (released: episodes ∝ 1 / max(L - H, 1); uniform: ∝ it)."""
-    n_starts = [max(int(length) - H, 1) for length in lengths]
-    weights = [Fraction(1, n) if mode == "released_code" else Fraction(n) for n in n_starts]
-    total = sum(weights)
-    return {(int(offsets[e]) + s,): weights[e] / total / n for e, n in enumerate(n_starts) for s in range(n)}
+    """Exact P(window start) of the fixed-H sampler: an episode of L > H frames has L - H starts
+    (released: episodes ∝ 1 / (L - H); uniform: ∝ L - H); a shorter one is never drawn."""
+    n_starts = {e: int(length) - H for e, length in enumerate(lengths) if length > H}
+    weights = {e: Fraction(1, n) if mode == "released_code" else Fraction(n) for e, n in n_starts.items()}
+    total = sum(weights.values())
+    return {(int(offsets[e]) + s,): weights[e] / total / n for e, n in n_starts.items() for s in range(n)}
+
+
+def frames_of_lengths(lengths: list[int]) -> PlayFrames:
+    """Episodes of these lengths (the window sampler reads only the episode bounds)."""
+    offsets = np.r_[0, np.cumsum(lengths)]
+    n = int(offsets[-1])
+    zeros = np.zeros((n, 3), np.float32)
+    return PlayFrames(offsets=offsets, state=zeros, env_state=zeros, action=zeros, ranges={})
 
 
 def assert_fits(counts: Counter, probabilities: dict[tuple, Fraction], draws: int) -> None:
@@ -141,6 +151,32 @@ def test_window_sampler_is_exact(mode):
     assert (d.goal == d.window[:, -1]).all()
     counts = Counter((int(v),) for v in d.window[:, 0])
     assert_fits(counts, reference_windows(frames.episode_lengths, frames.offsets, mode), DRAWS)
+
+
+@pytest.mark.parametrize("mode", ["released_code", "uniform"])
+def test_episodes_without_a_full_window_are_never_drawn(mode, caplog):
+    """One of H frames or fewer has no window that stays inside it and ends before its last frame."""
+    frames = frames_of_lengths([30, H, 3, H + 1, 25])
+    d = WindowSampler(frames, H, mode).sample(np.random.default_rng(5), DRAWS)
+    episode_of = np.searchsorted(frames.offsets, d.window, side="right") - 1
+    assert (episode_of == episode_of[:, :1]).all() and not np.isin(episode_of, [1, 2]).any()
+    counts = Counter((int(v),) for v in d.window[:, 0])
+    assert_fits(counts, reference_windows(frames.episode_lengths, frames.offsets, mode), DRAWS)
+    assert "2 of 5 episodes (11 frames) have 8 frames or fewer" in caplog.text
+
+
+def test_a_dataset_without_a_full_window_names_the_fix():
+    with pytest.raises(ShortEpisodesError, match="longest has 8 frames.*smaller --policy.horizon"):
+        WindowSampler(frames_of_lengths([5, H]), H, "released_code")
+
+
+def test_a_draw_that_a_few_short_episodes_dominate_is_warned(caplog):
+    """Released weighting: one episode of H + 1 frames (1 window of 4,001) gets 1 / (1 + 20/200) of the draws."""
+    frames = frames_of_lengths([H + 200] * 20 + [H + 1])
+    WindowSampler(frames, H, "uniform")
+    assert "of the draws" not in caplog.text
+    WindowSampler(frames, H, "released_code")
+    assert "1 of 21 episodes (0.0 % of the windows; 9-9 frames long) get 91 % of the draws" in caplog.text
 
 
 def test_an_off_by_one_sampler_is_caught():

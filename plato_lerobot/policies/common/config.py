@@ -42,8 +42,9 @@ class PlayConfig(PreTrainedConfig):
         policy_head_size: width of the hidden layers of the MLP after the GRU.
         policy_head_layers: number of hidden layers of that MLP (PLATO / LMP 1, GCBC 2).
         window_sampling: ``released_code`` draws episodes with probability proportional to
-            1 / max(L - H, 1) (what the paper's baselines used; docs/reference.md, 'Window sampling');
-            ``uniform`` makes every H-window of the dataset equally likely. Used by the fixed-window methods.
+            1 / (L - H) (what the paper's baselines used; docs/reference.md, 'Window sampling');
+            ``uniform`` makes every H-window of the dataset equally likely. Used by the fixed-window
+            methods; episodes of H frames or fewer hold no window and are never drawn.
         goal_names: names of the goal entries, copied from the training dataset's features so that
             a world whose goal layout differs is reported by name.
         robot_names, object_names: names of the ``observation.state`` / ``observation.environment_state``

@@ -12,6 +12,7 @@ Everything here is index arithmetic on episode-relative ranges (the columns of
 from __future__ import annotations
 
 import json
+import logging
 import shlex
 import sys
 from collections.abc import Sequence
@@ -38,6 +39,8 @@ from plato_lerobot.policies.common.config import GOAL_MODES
 
 FRAME_COLUMNS = ("index", "episode_index", OBS_STATE, OBS_ENV_STATE, ACTION)
 RANGE_COLUMNS = (INTERACTION_INDEX, PRE_START, INTERACTION_START, INTERACTION_END, GOAL_END)
+
+logger = logging.getLogger(__name__)
 
 
 class NotSegmentedError(ValueError):
@@ -292,26 +295,73 @@ class WindowDraw:
 class WindowSampler:
     """Play-LMP / Play-GCBC windows of H steps inside one episode (``NpDataset``).
 
-    An episode of length L has ``n = max(L - H, 1)`` start positions ``[0, n - 1]`` (the window
-    of an episode shorter than H + 1 repeats its last frame). ``released_code``: episode drawn
-    with probability proportional to 1 / n (the code's inverse weighting), so short
-    episodes are over-sampled; ``uniform``: proportional to n, i.e. every window equally likely.
-    The goal is the window's last frame (hindsight relabelling).
+    An episode of length L has ``n = L - H`` start positions ``[0, n - 1]``: the released windows
+    never cross an episode boundary and never reach its last frame. An episode of H frames or fewer
+    has none and is never drawn (Playroom3D's play had seven, of 16-22 frames, ended by a block
+    falling through the desk; given one start each they drew 96 % of the windows under the
+    released weighting). ``released_code``: episode drawn with probability proportional to 1 / n
+    (the code's inverse weighting), so short episodes are over-sampled; ``uniform``: proportional
+    to n, i.e. every window equally likely. The goal is the window's last frame (hindsight relabelling).
     """
 
     def __init__(self, frames: PlayFrames, horizon: int, mode: str):
         lengths = frames.episode_lengths
-        self.horizon, self.offsets = horizon, frames.offsets
-        self.lengths = lengths
-        self.n_starts = np.maximum(lengths - horizon, 1)
-        weights = 1.0 / self.n_starts if mode == "released_code" else self.n_starts.astype(np.float64)
+        self.horizon, self.offsets, self.lengths = horizon, frames.offsets, lengths
+        self.n_starts = lengths - horizon
+        usable = self.n_starts >= 1
+        if not usable.any():
+            raise ShortEpisodesError(
+                f"no episode of the dataset is longer than the {horizon}-frame window (the longest has "
+                f"{lengths.max()} frames): record longer episodes, or train with a smaller --policy.horizon."
+            )
+        starts = np.where(usable, self.n_starts, 1).astype(np.float64)
+        weights = np.where(usable, 1.0 / starts if mode == "released_code" else starts, 0.0)
         self.probabilities = weights / weights.sum()
+        report_window_draw(lengths, np.where(usable, self.n_starts, 0), self.probabilities, horizon, mode)
 
     def sample(self, rng: np.random.Generator, batch_size: int) -> WindowDraw:
         episode = rng.choice(len(self.lengths), size=batch_size, p=self.probabilities)
         first = rng.integers(0, self.n_starts[episode])
-        window = clipped_window(first, self.horizon, self.lengths[episode] - 1) + self.offsets[episode][:, None]
+        window = first[:, None] + np.arange(self.horizon) + self.offsets[episode][:, None]
         return WindowDraw(window, window[:, -1])
+
+
+class ShortEpisodesError(ValueError):
+    """No episode of the dataset holds one fixed-H window."""
+
+
+def report_window_draw(lengths: np.ndarray, starts: np.ndarray, probabilities: np.ndarray, horizon: int, mode: str):
+    """Warn about episodes too short to draw from, and about a draw that a few episodes dominate.
+
+    Under ``released_code`` an episode's draw probability grows as it gets shorter, so a few short
+    episodes can take most of the batch: warned when the episodes that get half of the draws hold
+    under 5 % of the windows.
+    """
+    short = starts == 0
+    if short.any():
+        logger.warning(
+            "%d of %d episodes (%d frames) have %d frames or fewer: no %d-frame window fits in them, none is drawn.",
+            short.sum(),
+            len(lengths),
+            lengths[short].sum(),
+            horizon,
+            horizon,
+        )
+    order = np.argsort(-probabilities, kind="stable")
+    dominant = order[: int(np.searchsorted(np.cumsum(probabilities[order]), 0.5)) + 1]
+    share = starts[dominant].sum() / starts.sum()
+    if share < 0.05:
+        logger.warning(
+            "window_sampling=%s: %d of %d episodes (%.1f %% of the windows; %d-%d frames long) get %.0f %% of the draws. "
+            "--policy.window_sampling=uniform draws every window equally.",
+            mode,
+            len(dominant),
+            len(lengths),
+            100 * share,
+            lengths[dominant].min(),
+            lengths[dominant].max(),
+            100 * probabilities[dominant].sum(),
+        )
 
 
 def clipped_window(first: np.ndarray, horizon: int, last: np.ndarray) -> np.ndarray:

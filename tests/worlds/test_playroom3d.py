@@ -176,7 +176,9 @@ def test_goal_demo_replay_succeeds(task):
         successes.append(info[F.INFO_IS_SUCCESS])
         contacts.append(info[F.INFO_CONTACT])
     assert any(successes)
-    np.testing.assert_array_equal(obs[F.ENV_ENVIRONMENT_STATE], goal)  # the restore is exact
+    # The restore is exact to rounding: in from_cabinet the resting block's velocities and tilt, ~1e-17 on the
+    # desk's default contact, differ by up to 4e-17 between the goal's run and this one; positions agree exactly.
+    np.testing.assert_allclose(obs[F.ENV_ENVIRONMENT_STATE], goal, rtol=0, atol=1e-12)
     assert any(contacts), "the robot touches the block, the drawer or the door"
     if task == "to_cabinet":
         assert not idle_succeeds(env, 0, goal)
@@ -211,6 +213,31 @@ def test_block_in_the_drawer_rides_along_until_touched(free_env):
     assert abs(travel) > 0.05 and abs((before[1] - after[1]) - travel) < 0.003, "the block moved with the drawer"
     free_env.reset(seed=0)
     assert not free_env.carrying, "a reset starts unglued"
+
+
+@pytest.mark.parametrize("released_contact", [False, True])
+def test_the_block_stays_on_the_desk_while_the_hand_presses_the_door(released_contact, monkeypatch):
+    """Play episode 73 of seed 0: the hand comes down on the block just in front of the closed cabinet
+    door and hits the door. On the released soft surface contact the block then fell through the desk
+    (the recorded episode ended after 16 frames); the desk's own contact holds it."""
+    from plato_lerobot.play.demonstrator import ScriptedPlay
+
+    monkeypatch.setattr(room, "RELEASED_SURFACE_CONTACT", released_contact)
+    env = Playroom3DEnv(render_mode=None)
+    obs, _ = env.reset(seed=73)
+    play = ScriptedPlay("playroom3d", np.random.default_rng([0, 73]))
+    play.reset(obs)
+    touched_door, lowest = False, np.inf
+    for _ in range(30):
+        obs, _, _, truncated, _ = env.step(play.act(obs))
+        touched_door |= bool(env.bullet.getContactPoints(bodyA=env.robot.body, bodyB=env.cabinet))
+        lowest = min(lowest, obs[F.ENV_ENVIRONMENT_STATE][2])
+        if truncated:
+            break
+    env.close()
+    assert touched_door, "the scene no longer reproduces the hand on the door"
+    resting = room.DESK_TOP_Z + obs[F.ENV_ENVIRONMENT_STATE][14] / 2
+    assert truncated == released_contact and (lowest < resting - 0.05) == released_contact
 
 
 def test_bad_input_and_blowup(free_env):

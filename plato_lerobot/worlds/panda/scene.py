@@ -71,21 +71,25 @@ def set_engine_parameters(b, num_substeps: int = NUM_SUBSTEPS) -> None:
     b.setGravity(0.0, 0.0, GRAVITY)
 
 
-def static_box(b, centre, half_extents, color) -> int:
+def static_box(b, centre, half_extents, color, released_contact: bool = True) -> int:
+    """A static box with the released surface friction.
+
+    ``released_contact``: the released table's contact stiffness 1.0 and damping 0.9 (the block
+    worlds' table, walls and platforms). So soft a contact holds a resting object only while the
+    LCP Dantzig solve succeeds: with the sequential-impulse solver a resting block sinks through it
+    within 3 steps (measured), and when the Dantzig solve fails, as it does while the Panda's hand
+    presses Playroom3D's cabinet door, Bullet falls back to that solver for the step and the block
+    drops through the desk (docs/notes.md, "Blocks through the desk"). False keeps pybullet's
+    default (ERP) contact, which holds under either solver.
+    """
     collision = b.createCollisionShape(pybullet.GEOM_BOX, halfExtents=list(half_extents))
     visual = b.createVisualShape(pybullet.GEOM_BOX, halfExtents=list(half_extents), rgbaColor=color)
     # A static rigid body rather than a fixed-base multibody: its solver terms are exact zeros either way
     # (bit-identical trajectories, checked), but Bullet no longer integrates and re-bounds it 200x a step.
     body = b.createMultiBody(0.0, collision, visual, list(centre), useMaximalCoordinates=True)
-    b.changeDynamics(
-        body,
-        -1,
-        lateralFriction=SURFACE_FRICTION,
-        rollingFriction=SURFACE_FRICTION,
-        spinningFriction=SURFACE_FRICTION,
-        contactStiffness=1.0,
-        contactDamping=0.9,
-    )
+    contact = {"contactStiffness": 1.0, "contactDamping": 0.9} if released_contact else {}
+    friction = SURFACE_FRICTION
+    b.changeDynamics(body, -1, lateralFriction=friction, rollingFriction=friction, spinningFriction=friction, **contact)
     return body
 
 

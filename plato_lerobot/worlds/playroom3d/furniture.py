@@ -36,6 +36,10 @@ DESK_X = (0.12, 0.72)
 DESK_Y = (-0.30, 0.10)  # the front edge (+y) faces the robot
 DESK_THICKNESS = 0.03
 DESK_COLOR = [0.62, 0.47, 0.33, 1]
+# The desk and the cabinet shell keep pybullet's default contact, not the block worlds' released soft
+# one (``static_box``): on that, a block resting on the desk fell through it while the hand pressed
+# the cabinet door (docs/notes.md, "Blocks through the desk").
+RELEASED_SURFACE_CONTACT = False
 LEG_SIZE = 0.04
 
 # --- Cabinet: the released interior box, our shell and door ---------------------------------
@@ -208,7 +212,7 @@ class Desk:
         """(desk id, cabinet shell ids): the robot passes through the shell, not the desk."""
         half = [(DESK_X[1] - DESK_X[0]) / 2, (DESK_Y[1] - DESK_Y[0]) / 2, DESK_THICKNESS / 2]
         centre = [np.mean(DESK_X), np.mean(DESK_Y), DESK_TOP_Z - DESK_THICKNESS / 2]
-        desk = static_box(b, centre, half, DESK_COLOR)
+        desk = static_box(b, centre, half, DESK_COLOR, RELEASED_SURFACE_CONTACT)
         leg_half = [LEG_SIZE / 2, LEG_SIZE / 2, (DESK_TOP_Z - DESK_THICKNESS) / 2]
         leg_visual = b.createVisualShape(pybullet.GEOM_BOX, halfExtents=leg_half, rgbaColor=DESK_COLOR)
         for x in (DESK_X[0] + LEG_SIZE, DESK_X[1] - LEG_SIZE):
@@ -225,7 +229,7 @@ class Desk:
             ((high[0] + t / 2, cy, zc), (t / 2, hy, hz)),  # right side (the hinge side)
             ((cx, cy - t / 2, high[2] + t / 2), (hx + t, hy + t / 2, t / 2)),  # top
         ]
-        shell = [static_box(b, c, e, CABINET_COLOR) for c, e in parts]
+        shell = [static_box(b, c, e, CABINET_COLOR, RELEASED_SURFACE_CONTACT) for c, e in parts]
         return desk, shell
 
     @staticmethod

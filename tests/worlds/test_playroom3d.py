@@ -325,8 +325,9 @@ def test_scripted_play_plays_every_kind_with_contact():
     play = ScriptedPlay("playroom3d", np.random.default_rng(0))
     assert play.chain_length == prims.CHAIN_LENGTH
     contact = dict.fromkeys(prims.library.KINDS, 0)
-    # The desk has no walls (released): a block pushed off it ends the episode. In recordings of seeds 7001 and
-    # 8001 (20 episodes each) 10 and 7 episodes ended so; what must not happen is a blow-up.
+    # The desk has no walls (released): a block pushed off it ends the episode; what must not happen is a
+    # blow-up. (The falls seen before were through the desk, on the released soft contact: 8 of 45 replayed
+    # play episodes, none since; docs/notes.md, "Blocks through the desk".)
     for seed in range(8):
         obs, _ = env.reset(seed=seed)
         play.reset(obs)

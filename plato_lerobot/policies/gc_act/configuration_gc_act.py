@@ -28,7 +28,10 @@ class GCACTConfig(GoalConditioning, ACTConfig):
             and 1 (with ``temporal_ensemble_coeff``) are the two ends.
         dim_model, dim_feedforward, n_heads: 256 / 1024 / 8 instead of 512 / 3200 / 8: three input
             tokens (latent, robot state, object state + goal) need no ALOHA-sized transformer, and
-            one CPU core trains it at tens of samples per second.
+            one CPU core trains it at tens of samples per second. On a CPU, 128 / 512 makes a batch-64
+            step 4x faster (0.25 against 1.01 s); the learning curve to 1.15M samples used it and was
+            still rising (docs/results/block2d_cpu_lerobot_learning_curve.json), so ACT here wants
+            samples more than width; what 128 costs at equal samples is not measured.
         n_encoder_layers, n_decoder_layers, n_vae_encoder_layers, latent_dim, kl_weight: ACT's
             (4, 1, 4, 32, 10).
         normalization_mapping: ACT's, plus ``ENV: MEAN_STD``. ACT's own mapping has no ENV entry, so

@@ -25,7 +25,10 @@ class GCDiffusionConfig(GoalConditioning, DiffusionConfig):
             denoising. ``horizon`` must be a multiple of 2 ** len(down_dims).
         drop_n_last_frames: 7 = horizon - n_action_steps - n_obs_steps + 1 (as LeRobot's).
         down_dims: (128, 256, 512) instead of (512, 1024, 2048): a 13-D condition and a 3-D action
-            (Block2D) need no 250M-parameter U-Net on a CPU.
+            (Block2D) need no 250M-parameter U-Net on a CPU. (64, 128, 256) makes a batch-64 CPU step
+            3x faster (0.41 against 1.29 s); the learning curve to 1.15M samples used it
+            (docs/results/block2d_cpu_lerobot_learning_curve.json); what it costs at equal samples
+            is not measured.
         noise_scheduler_type, num_inference_steps: DDIM with 10 denoising steps per chunk (training
             still uses the 100-step DDPM noise levels): a rollout costs 10 U-Net passes per 8 steps instead
             of 100.

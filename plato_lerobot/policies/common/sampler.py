@@ -298,7 +298,7 @@ class WindowSampler:
     An episode of length L has ``n = L - H`` start positions ``[0, n - 1]``: the released windows
     never cross an episode boundary and never reach its last frame. An episode of H frames or fewer
     has none and is never drawn (Playroom3D's play had seven, of 16-22 frames, ended by a block
-    falling through the desk; given one start each they drew 96 % of the windows under the
+    falling through the desk; given one start each they took 67 % of the draws under the
     released weighting). ``released_code``: episode drawn with probability proportional to 1 / n
     (the code's inverse weighting), so short episodes are over-sampled; ``uniform``: proportional
     to n, i.e. every window equally likely. The goal is the window's last frame (hindsight relabelling).
@@ -307,17 +307,17 @@ class WindowSampler:
     def __init__(self, frames: PlayFrames, horizon: int, mode: str):
         lengths = frames.episode_lengths
         self.horizon, self.offsets, self.lengths = horizon, frames.offsets, lengths
-        self.n_starts = lengths - horizon
-        usable = self.n_starts >= 1
-        if not usable.any():
+        self.n_starts = np.maximum(lengths - horizon, 0)
+        if not self.n_starts.any():
             raise ShortEpisodesError(
                 f"no episode of the dataset is longer than the {horizon}-frame window (the longest has "
                 f"{lengths.max()} frames): record longer episodes, or train with a smaller --policy.horizon."
             )
-        starts = np.where(usable, self.n_starts, 1).astype(np.float64)
-        weights = np.where(usable, 1.0 / starts if mode == "released_code" else starts, 0.0)
+        weights = self.n_starts.astype(np.float64)
+        if mode == "released_code":
+            weights = np.divide(1.0, weights, out=np.zeros_like(weights), where=weights > 0)
         self.probabilities = weights / weights.sum()
-        report_window_draw(lengths, np.where(usable, self.n_starts, 0), self.probabilities, horizon, mode)
+        report_window_draw(lengths, self.n_starts, self.probabilities, horizon, mode)
 
     def sample(self, rng: np.random.Generator, batch_size: int) -> WindowDraw:
         episode = rng.choice(len(self.lengths), size=batch_size, p=self.probabilities)

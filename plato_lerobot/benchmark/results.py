@@ -48,7 +48,7 @@ def aggregate(
     and the plato-diagnose summary where there is one."""
     rows = []
     for method in methods:
-        runs = [e for e in evals if e["method"] == method]
+        runs = sorted((e for e in evals if e["method"] == method), key=lambda e: e["seed"])  # per_seed follows seeds
         trains = [t for t in trainings if t["method"] == method]
         per_task = {}
         for task in tasks:
@@ -100,6 +100,152 @@ def aggregate(
         "methods": rows,
         "copy_baseline_l1": copy_baseline_l1,
     }
+
+
+MERGEABLE_PRESET_KEYS = ("seeds", "diagnose_episodes")  # what may differ between the parts of one table
+WEIGHTED_ROW_KEYS = ("train_s_mean", "samples_per_s_mean", "eval_s_mean", "final_l1_mean", "data_fraction_mean")
+SAME_ROW_KEYS = ("steps", "batch_size", "windows_per_frame", "policy_flags")
+
+
+class MergeError(ValueError):
+    """Results that are not parts of one table (another world, budget or play, or a seed twice)."""
+
+
+def merge(parts: list[tuple[str, dict]]) -> dict:
+    """One table from ``results.json`` files of the same benchmark run on disjoint seeds.
+
+    A long benchmark is often run a few seeds at a time (another session, another output folder):
+    the parts must share the world, the tasks, the preset (all but its seeds and diagnosis episodes),
+    each method's budget and flags, and the play (the same copy-baseline L1, to the last digit). The
+    success cells are recomputed from the per-seed values, exactly as :func:`aggregate` would over
+    all seeds at once. The timing means are averaged with the parts' seed counts as weights; their
+    std-errors cannot be recovered from the parts' summaries, so they are left out (None), and
+    ``merged_from`` keeps each part's file, seeds and training time.
+    """
+    if len(parts) < 2:
+        raise MergeError("give at least two results.json files to merge")
+    (first_name, first), rest = parts[0], parts[1:]
+    for name, part in rest:
+        check_same_table(first_name, first, name, part)
+    seeds = [seed for _, part in parts for seed in part["preset"]["seeds"]]
+    if len(set(seeds)) != len(seeds):
+        raise MergeError(
+            f"a seed appears in more than one part ({', '.join(f'{n}: {p["preset"]["seeds"]}' for n, p in parts)}): "
+            "a table counts each training seed once; merge parts with disjoint --seeds"
+        )
+    rows = [
+        merge_rows(first["tasks"], [(name, part_row(name, part, row["method"])) for name, part in parts])
+        for row in first["methods"]
+    ]
+    diagnosed = [
+        part["preset"]["diagnose_episodes"] for _, part in parts if any(r.get("diagnose") for r in part["methods"])
+    ]
+    preset = {**first["preset"], "seeds": sorted(seeds)}
+    if diagnosed:
+        preset["diagnose_episodes"] = diagnosed[0]
+    return {
+        **first,
+        "preset": preset,
+        "methods": rows,
+        "merged_from": [
+            {
+                "file": name,
+                "seeds": part["preset"]["seeds"],
+                "train_s_mean": {row["method"]: row["train_s_mean"] for row in part["methods"]},
+            }
+            for name, part in parts
+        ],
+    }
+
+
+def check_same_table(first_name: str, first: dict, name: str, part: dict) -> None:
+    """Refuse, naming the difference, unless ``part`` is another seed range of ``first``'s benchmark."""
+    differences = [
+        f"{key}: {first.get(key)!r} in {first_name}, {part.get(key)!r} in {name}"
+        for key in ("world", "tasks", "copy_baseline_l1")
+        if first.get(key) != part.get(key)
+    ]
+    keys = (set(first["preset"]) | set(part["preset"])) - set(MERGEABLE_PRESET_KEYS)
+    differences += [
+        f"preset {key}: {first['preset'].get(key)!r} in {first_name}, {part['preset'].get(key)!r} in {name}"
+        for key in sorted(keys)
+        if first["preset"].get(key) != part["preset"].get(key)
+    ]
+    methods = [[row["method"] for row in table["methods"]] for table in (first, part)]
+    if methods[0] != methods[1]:
+        differences.append(f"methods: {methods[0]} in {first_name}, {methods[1]} in {name}")
+    else:
+        differences += [
+            f"{row['method']} {key}: {row.get(key)!r} in {first_name}, {other.get(key)!r} in {name}"
+            for row, other in zip(first["methods"], part["methods"], strict=True)
+            for key in SAME_ROW_KEYS
+            if row.get(key) != other.get(key)
+        ]
+    if differences:
+        raise MergeError(
+            f"{name} is not another seed range of {first_name}'s benchmark (only the seeds and the diagnosis "
+            "episodes may differ; copy_baseline_l1 tells the play apart):\n  " + "\n  ".join(differences)
+        )
+
+
+def part_row(name: str, part: dict, method: str) -> dict:
+    row = next(r for r in part["methods"] if r["method"] == method)
+    if short := [t for t, cell in row["tasks"].items() if len(cell["per_seed"]) != len(row["seeds"])]:
+        raise MergeError(f"{name}: {method} has no success on every seed for {short}; rerun its evaluations")
+    return row
+
+
+def merge_rows(tasks: list[str], rows: list[tuple[str, dict]]) -> dict:
+    """One method's row over all parts: cells from the per-seed values, timings seed-weighted."""
+    per_seed = sorted(
+        (seed, task_values)
+        for _, row in rows
+        for seed, task_values in zip(
+            row["seeds"], zip(*(row["tasks"][t]["per_seed"] for t in tasks), strict=True), strict=True
+        )
+    )
+    seeds = [seed for seed, _ in per_seed]
+    first = rows[0][1]
+    cells = {}
+    for i, task in enumerate(tasks):
+        values = [task_values[i] for _, task_values in per_seed]
+        mean, se = mean_se(values)
+        cells[task] = {
+            **first["tasks"][task],
+            "mean": mean,
+            "se": se,
+            "per_seed": values,
+            "n_seeds": len(values),
+            "n_episodes": sum(row["tasks"][task]["n_episodes"] for _, row in rows),
+        }
+    weights = [len(row["seeds"]) for _, row in rows]
+    merged = {
+        **first,
+        "seeds": seeds,
+        "tasks": cells,
+        "average": float(np.mean([cell["mean"] for cell in cells.values()])),
+        "train_s_se": None,
+        "samples_per_s_se": None,
+        "diagnose": merge_diagnoses([row.get("diagnose") for _, row in rows]),
+    }
+    for key in WEIGHTED_ROW_KEYS:
+        values = [(row.get(key), w) for (_, row), w in zip(rows, weights, strict=True) if row.get(key) is not None]
+        merged[key] = float(np.average([v for v, _ in values], weights=[w for _, w in values])) if values else None
+    return merged
+
+
+def merge_diagnoses(summaries: list[dict | None]) -> dict | None:
+    """The parts' plato-diagnose summaries, averaged with their seed counts as weights."""
+    summaries = [s for s in summaries if s]
+    if len(summaries) <= 1:
+        return summaries[0] if summaries else None
+    weights = [len(s["seeds"]) for s in summaries]
+    merged = {**summaries[0], "seeds": sorted(seed for s in summaries for seed in s["seeds"])}
+    for key, value in summaries[0].items():
+        if isinstance(value, float):
+            values = [(s.get(key), w) for s, w in zip(summaries, weights, strict=True) if s.get(key) is not None]
+            merged[key] = float(np.average([v for v, _ in values], weights=[w for _, w in values]))
+    return merged
 
 
 def summarise_diagnoses(reports: list[dict]) -> dict | None:
@@ -185,7 +331,8 @@ def markdown(results: dict) -> str:
         lines += [
             "",
             f"`plato-diagnose`, {first['episodes_per_task']} episodes per task and seed, averaged over tasks "
-            "and seeds: success with the prior's z (what `lerobot-eval` measures, on other start states) and "
+            + ("and seeds" if first["seeds"] == preset["seeds"] else f"and seeds {first['seeds']}")
+            + ": success with the prior's z (what `lerobot-eval` measures, on other start states) and "
             "with the posterior's z of the goal demo's interaction (a gap: a weak prior); the mean speed of "
             "the robot (Block2D's ego, the Panda's end-effector) in the rollouts against the goal demos', over "
             "the episode and over its first 5 frames in contact with the object.",
@@ -204,6 +351,14 @@ def markdown(results: dict) -> str:
                 f"| {row['name']} | {d['prior_success']:.1f} | {posterior} | {d['robot_speed']:.1f} | "
                 f"{d['demo_speed']:.1f} | {at_contact} | {demo_at_contact} |"
             )
+    if merged := results.get("merged_from"):
+        lines += [
+            "",
+            "Merged from "
+            + "; ".join(f"`{part['file']}` (seeds {part['seeds']})" for part in merged)
+            + " (`benchmarks/merge_results.py`): the success cells over every seed; the time and speed "
+            "columns are the parts' means weighted by their seeds, without std-errors.",
+        ]
     if copy_l1 is not None:
         lines += [
             "",

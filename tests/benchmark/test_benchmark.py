@@ -424,6 +424,89 @@ def test_mean_se_and_eval_parsing():
     assert parsed["tasks"]["tip"]["success"] == 0.0 and parsed["overall_success"] == 0.5
 
 
+def seed_runs(seeds: list[int], tasks: list[str]) -> tuple[list[dict], list[dict]]:
+    """Training and evaluation records of PLATO as the benchmark's stages keep them, for ``seeds``."""
+    trainings = [
+        {
+            "method": "plato",
+            "seed": s,
+            "train_s": 100.0 + 7 * s,
+            "samples_per_s": 300.0 - s,
+            "steps": 3000,
+            "batch_size": 16,
+            "final_l1": 0.04 + s / 100,
+            "data_fraction": 0.01,
+            "windows_per_frame": 8,
+            "policy_flags": ["--policy.input_clip=10.0"],
+        }
+        for s in seeds
+    ]
+    evals = [
+        {
+            "method": "plato",
+            "seed": s,
+            "eval_s": 600.0 + s,
+            "tasks": {t: {"success": ((s + 3 * i) % 5) / 10, "n_episodes": 10} for i, t in enumerate(tasks)},
+        }
+        for s in seeds
+    ]
+    return trainings, evals
+
+
+def test_merged_seed_ranges_give_the_table_of_all_seeds_at_once(tmp_path):
+    """benchmarks/merge_results.py: seeds 0-1 and seed 2, run apart, make the 3-seed table (cells exact)."""
+    from plato_lerobot.benchmark.results import aggregate
+    from plato_lerobot.scripts.plato_benchmark import world_tasks
+
+    tasks = world_tasks("block3d_platforms")
+
+    def table(seeds, order=None, **preset):
+        trainings, evals = seed_runs(seeds, tasks)
+        committed = json.loads((REPO / "docs" / "results" / "block3d_platforms_cpu.json").read_text())["preset"]
+        preset = {**committed, "seeds": seeds, **preset}
+        return aggregate("block3d_platforms", tasks, ["plato"], trainings, evals[:: order or 1], preset, 0.0307)
+
+    whole, parts = table([0, 1, 2]), [table([0, 1]), table([2], diagnose_episodes=0)]
+    for i, part in enumerate(parts):
+        (tmp_path / f"part{i}.json").write_text(json.dumps(part))
+    out = tmp_path / "merged"
+    run(
+        [
+            sys.executable,
+            str(REPO / "benchmarks" / "merge_results.py"),
+            str(tmp_path / "part1.json"),
+            str(tmp_path / "part0.json"),
+            "--out",
+            str(out),
+        ]
+    )
+    merged = json.loads((out / "results.json").read_text())
+    row, expected = merged["methods"][0], whole["methods"][0]
+    assert merged["preset"]["seeds"] == [0, 1, 2] and row["seeds"] == [0, 1, 2]
+    for task in tasks:
+        for key in ("mean", "se", "per_seed", "n_seeds", "n_episodes", "paper_mean"):
+            assert row["tasks"][task][key] == pytest.approx(expected["tasks"][task][key]), (task, key)
+    assert row["average"] == pytest.approx(expected["average"])
+    assert row["train_s_mean"] == pytest.approx(expected["train_s_mean"]) and row["train_s_se"] is None
+    assert "Merged from" in (out / "results.md").read_text() and (out / "success_bars.png").exists()
+    # evaluations listed out of seed order still give per_seed in the order of seeds
+    assert table([0, 1, 2], order=-1)["methods"][0]["tasks"] == expected["tasks"]
+
+    def refusal(*tables) -> str:
+        paths = [tmp_path / f"refused{i}.json" for i in range(len(tables))]
+        for path, refused in zip(paths, tables, strict=True):
+            path.write_text(json.dumps(refused))
+        return run(
+            [sys.executable, REPO / "benchmarks" / "merge_results.py", *paths, "--out", tmp_path / "refused"], ok=False
+        )
+
+    assert "a seed appears in more than one part" in refusal(parts[0], table([1, 2]))
+    assert "preset steps: 3000" in refusal(parts[0], table([2], steps=400))
+    other_play = {**parts[1], "copy_baseline_l1": 0.05}
+    assert "copy_baseline_l1: 0.0307" in refusal(parts[0], other_play)
+    assert not (tmp_path / "refused" / "results.json").exists()
+
+
 def test_every_world_has_a_benchmark_in_the_papers_task_order():
     """The benchmark runs every registered world, its tasks in the paper's column order."""
     from plato_lerobot.scripts.plato_benchmark import build_parser, world_tasks

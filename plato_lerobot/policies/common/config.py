@@ -96,7 +96,11 @@ class PlayConfig(PreTrainedConfig):
             released parameterisation. Why: in Block3D-Platforms the cpu-preset PLATO, fed its own
             training play, commands the waypoint a median 26 mm sideways of the held grasp pose while
             the fingers close (46 mm from a fresh state after a re-plan; Play-LMP 13 / 20 mm), the
-            same on held-out play (docs/results/block3d_platforms_cpu_grasp_fit.json).
+            same on held-out play (docs/results/block3d_platforms_cpu_grasp_fit.json). Measured against
+            it: PLATO on that play, seed 0, fell from 53.8 to 5.0 % (training L1 0.028, the table's runs 0.040):
+            the arm hovers near where it starts and never reaches the box, since an offset near 0 (the
+            play's many held waypoints) fits most frames, and nothing anchors the waypoint to the
+            object (docs/results/block3d_platforms_cpu_residual_pose.md). Kept off.
         optimizer_*: Adam as in the released trainer (docs/reference.md, 'Optimisation'): lr 2e-4/512
             per sample, i.e. 4e-4 at batch 1024. They are policy fields because lerobot-train ignores
             ``--optimizer.*`` while ``use_policy_training_preset`` is true (the default); scale the lr with

@@ -18,13 +18,27 @@ from pathlib import Path
 from plato_lerobot.benchmark.results import MergeError, markdown, merge, write_all
 
 
+def read_results(path: Path) -> dict:
+    """A ``plato-benchmark`` results.json, or a MergeError that names the file and what it is not."""
+    try:
+        results = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise MergeError(f"cannot read {path}: {error}") from None
+    if not isinstance(results, dict) or not {"world", "tasks", "preset", "methods"} <= set(results):
+        raise MergeError(
+            f"{path} is not a plato-benchmark results.json (no world / tasks / preset / methods); "
+            "give the results.json of each benchmark folder"
+        )
+    return results
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("parts", type=Path, nargs="+", help="results.json files of the same benchmark")
     parser.add_argument("--out", type=Path, required=True, help="folder for the merged results.* files")
     args = parser.parse_args(argv)
     try:
-        merged = merge([(str(path), json.loads(path.read_text())) for path in args.parts])
+        merged = merge([(str(path), read_results(path)) for path in args.parts])
     except MergeError as error:
         raise SystemExit(f"merge_results: {error}") from None
     args.out.mkdir(parents=True, exist_ok=True)

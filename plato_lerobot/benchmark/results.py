@@ -134,7 +134,7 @@ def merge(parts: list[tuple[str, dict]]) -> dict:
             "a table counts each training seed once; merge parts with disjoint --seeds"
         )
     rows = [
-        merge_rows(first["tasks"], [(name, part_row(name, part, row["method"])) for name, part in parts])
+        merge_rows(first["tasks"], [part_row(name, part, row["method"]) for name, part in parts])
         for row in first["methods"]
     ]
     diagnosed = [
@@ -195,42 +195,33 @@ def part_row(name: str, part: dict, method: str) -> dict:
     return row
 
 
-def merge_rows(tasks: list[str], rows: list[tuple[str, dict]]) -> dict:
+def merge_rows(tasks: list[str], rows: list[dict]) -> dict:
     """One method's row over all parts: cells from the per-seed values, timings seed-weighted."""
-    per_seed = sorted(
-        (seed, task_values)
-        for _, row in rows
-        for seed, task_values in zip(
-            row["seeds"], zip(*(row["tasks"][t]["per_seed"] for t in tasks), strict=True), strict=True
-        )
-    )
-    seeds = [seed for seed, _ in per_seed]
-    first = rows[0][1]
+    by_seed = {seed: row for row in rows for seed in row["seeds"]}
+    seeds = sorted(by_seed)
     cells = {}
-    for i, task in enumerate(tasks):
-        values = [task_values[i] for _, task_values in per_seed]
+    for task in tasks:
+        values = [by_seed[s]["tasks"][task]["per_seed"][by_seed[s]["seeds"].index(s)] for s in seeds]
         mean, se = mean_se(values)
         cells[task] = {
-            **first["tasks"][task],
+            **rows[0]["tasks"][task],
             "mean": mean,
             "se": se,
             "per_seed": values,
             "n_seeds": len(values),
-            "n_episodes": sum(row["tasks"][task]["n_episodes"] for _, row in rows),
+            "n_episodes": sum(row["tasks"][task]["n_episodes"] for row in rows),
         }
-    weights = [len(row["seeds"]) for _, row in rows]
     merged = {
-        **first,
+        **rows[0],
         "seeds": seeds,
         "tasks": cells,
         "average": float(np.mean([cell["mean"] for cell in cells.values()])),
         "train_s_se": None,
         "samples_per_s_se": None,
-        "diagnose": merge_diagnoses([row.get("diagnose") for _, row in rows]),
+        "diagnose": merge_diagnoses([row.get("diagnose") for row in rows]),
     }
     for key in WEIGHTED_ROW_KEYS:
-        values = [(row.get(key), w) for (_, row), w in zip(rows, weights, strict=True) if row.get(key) is not None]
-        merged[key] = float(np.average([v for v, _ in values], weights=[w for _, w in values])) if values else None
+        merged[key] = seed_weighted([(row.get(key), len(row["seeds"])) for row in rows])
     return merged
 
 
@@ -239,13 +230,19 @@ def merge_diagnoses(summaries: list[dict | None]) -> dict | None:
     summaries = [s for s in summaries if s]
     if len(summaries) <= 1:
         return summaries[0] if summaries else None
-    weights = [len(s["seeds"]) for s in summaries]
     merged = {**summaries[0], "seeds": sorted(seed for s in summaries for seed in s["seeds"])}
     for key, value in summaries[0].items():
         if isinstance(value, float):
-            values = [(s.get(key), w) for s, w in zip(summaries, weights, strict=True) if s.get(key) is not None]
-            merged[key] = float(np.average([v for v, _ in values], weights=[w for _, w in values]))
+            merged[key] = seed_weighted([(s.get(key), len(s["seeds"])) for s in summaries])
     return merged
+
+
+def seed_weighted(values: list[tuple[float | None, int]]) -> float | None:
+    """The mean of the parts' values (None: the part has none) weighted by their seed counts."""
+    present = [(value, weight) for value, weight in values if value is not None]
+    if not present:
+        return None
+    return float(np.average([v for v, _ in present], weights=[w for _, w in present]))
 
 
 def summarise_diagnoses(reports: list[dict]) -> dict | None:

@@ -504,6 +504,19 @@ def test_merged_seed_ranges_give_the_table_of_all_seeds_at_once(tmp_path):
     assert "preset steps: 3000" in refusal(parts[0], table([2], steps=400))
     other_play = {**parts[1], "copy_baseline_l1": 0.05}
     assert "copy_baseline_l1: 0.0307" in refusal(parts[0], other_play)
+    assert "is not a plato-benchmark results.json" in refusal(parts[0], {"rows": []})  # e.g. an ablation's json
+    missing = run(
+        [
+            sys.executable,
+            REPO / "benchmarks" / "merge_results.py",
+            tmp_path / "part0.json",
+            tmp_path / "absent.json",
+            "--out",
+            tmp_path / "refused",
+        ],
+        ok=False,
+    )
+    assert "cannot read" in missing and "absent.json" in missing and "Traceback" not in missing
     assert not (tmp_path / "refused" / "results.json").exists()
 
 

@@ -102,7 +102,8 @@ def aggregate(
     }
 
 
-MERGEABLE_PRESET_KEYS = ("seeds", "diagnose_episodes")  # what may differ between the parts of one table
+# What may differ between the parts of one table (the description is the preset's prose, e.g. its time estimate).
+MERGEABLE_PRESET_KEYS = ("seeds", "diagnose_episodes", "description")
 WEIGHTED_ROW_KEYS = ("train_s_mean", "samples_per_s_mean", "eval_s_mean", "final_l1_mean", "data_fraction_mean")
 SAME_ROW_KEYS = ("steps", "batch_size", "windows_per_frame", "policy_flags")
 

@@ -134,10 +134,17 @@ _FIXED_MASS = EnvOption("fixed_mass", False, "every object at its mean mass inst
 # A 3D evaluation episode costs about 5 s of pybullet against 0.2 s in Block2D (docs/results/block2d_cpu.md,
 # eval time per seed), so the 3D cpu preset evaluates 10 episodes per task and seed (30 per task and method
 # over the 3 seeds) to fit about 3 hours of 2 cores; training keeps Block2D's 3,000 x 16 x 8 windows at lr 3e-3.
+# Measured with --jobs 2, one seed of the three: Block3D-Platforms 68 min; Mug3D-Platforms and Playroom3D,
+# whose released hidden size is 256 (a PLATO step 1.35-1.45 s on one core against 0.79 s), 118-122 min.
 _PANDA_BUDGETS = {
     "cpu": {"episodes_per_task": 10, "diagnose_episodes": 3,
-            "description": "3 methods x 3 seeds, 10 episodes per task and seed, about 3 h on 2 cores "
+            "description": "3 methods x 3 seeds, 10 episodes per task and seed, about 3-4 h on 2 cores "
                            "with --jobs 2; resumable, run it in the background"},
+}  # fmt: skip
+_WIDE_PANDA_BUDGETS = {
+    "cpu": {**_PANDA_BUDGETS["cpu"],
+            "description": "3 methods x 3 seeds, 10 episodes per task and seed, about 6 h on 2 cores "
+                           "with --jobs 2 (hidden size 256); resumable, run it in the background"},
 }  # fmt: skip
 
 WORLDS: dict[str, WorldSpec] = {}
@@ -369,7 +376,7 @@ register(
                 "plato (S+)": (88.3, 87.1, 77.4, 90.9, 87.4, 86.7, 64.4, 71.0, 52.4, 72.3),
             },
         ),
-        budgets=_PANDA_BUDGETS,
+        budgets=_WIDE_PANDA_BUDGETS,
     )
 )
 register(
@@ -441,7 +448,7 @@ register(
                 ),
             },
         ),
-        budgets=_PANDA_BUDGETS,
+        budgets=_WIDE_PANDA_BUDGETS,
     )
 )
 DEFAULT_MAX_INTERACTION_LENGTH = 80  # a dataset of no known world (the 2D value)

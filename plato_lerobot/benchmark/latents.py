@@ -4,7 +4,9 @@ the scripted primitive being executed, PLATO next to Play-LMP.
 Each held-out interaction gives one window: PLATO's tau^(i) (H frames from ``max(c_s - S, start)``,
 the start of its soft boundary, clipped to the episode). Both models' posteriors encode the same
 window (states only, normalised with the checkpoint's own statistics), and the posterior mean is
-embedded with a small exact t-SNE (numpy; no scikit-learn needed).
+embedded with a small exact t-SNE (numpy; no scikit-learn needed). Beside the picture,
+``latents_tsne.json`` gives each primitive's 5-NN recall in z space: how well the posterior tells it
+from the others, as a number.
 """
 
 from __future__ import annotations
@@ -70,6 +72,30 @@ def tsne(x: np.ndarray, perplexity: float = 30.0, iterations: int = 750, seed: i
         y = y + velocity
         y -= y.mean(0)
     return y
+
+
+def primitive_recall(z: np.ndarray, labels: np.ndarray, k: int = 5) -> dict[str, float]:
+    """Per primitive, the share of its interactions whose k nearest other latents vote for it.
+
+    The number behind the t-SNE picture: a primitive the posterior sets apart scores near 1, one whose
+    latents lie among another primitive's near 0. Distances are taken in the standardised z space the
+    t-SNE embeds (leave-one-out, ties to the lower label), so no 2-D projection flatters a cluster.
+    """
+    x = np.asarray(z, dtype=np.float64)
+    x = (x - x.mean(0)) / (x.std(0) + 1e-8)
+    distances = np.square(x[:, None] - x[None]).sum(-1)
+    np.fill_diagonal(distances, np.inf)
+    kinds, codes = np.unique(labels, return_inverse=True)
+    neighbours = codes[np.argsort(distances, axis=1)[:, : min(k, len(x) - 1)]]
+    votes = np.stack([(neighbours == c).sum(1) for c in range(len(kinds))], axis=1)
+    hit = votes.argmax(1) == codes
+    return {str(kind): float(hit[codes == c].mean()) for c, kind in enumerate(kinds)}
+
+
+def recall_table(labels: np.ndarray, recall: dict[str, dict[str, float]]) -> dict:
+    """What ``latents_tsne.json`` holds: interactions per primitive and each method's recall."""
+    kinds, counts = np.unique(labels, return_counts=True)
+    return {"interactions": {str(k): int(c) for k, c in zip(kinds, counts, strict=True)}, "knn5_recall": recall}
 
 
 # --- held-out interaction windows and posterior latents -------------------------------------
@@ -144,15 +170,20 @@ def latent_figure(
     kinds = sorted(set(labels))
     colours = plt.get_cmap("tab10")
     fig, axes = plt.subplots(1, len(checkpoints), figsize=(4.2 * len(checkpoints), 4.2), squeeze=False)
-    embeddings = {}
+    embeddings, recall = {}, {}
     for ax, (method, checkpoint) in zip(axes[0], checkpoints.items(), strict=True):
         z = posterior_latents(checkpoint, frames, window)
         y = tsne(z)
-        embeddings[method] = y
+        embeddings[method], recall[method] = y, primitive_recall(z, labels)
         for k, kind in enumerate(kinds):
             mask = labels == kind
             ax.scatter(y[mask, 0], y[mask, 1], s=8, color=colours(k % 10), label=kind)
-        ax.set_title(f"{METHOD_NAMES.get(method, method)}: posterior z of {which} interactions", fontsize=9)
+        mean_recall = 100 * np.mean(list(recall[method].values()))
+        ax.set_title(
+            f"{METHOD_NAMES.get(method, method)}: posterior z of {which} interactions\n"
+            f"5-NN recall of the primitive, mean over primitives {mean_recall:.0f} %",
+            fontsize=9,
+        )
         ax.set_xticks([])
         ax.set_yticks([])
     axes[0][-1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
@@ -160,4 +191,5 @@ def latent_figure(
     fig.savefig(path, dpi=120)
     plt.close(fig)
     np.savez(Path(path).with_suffix(".npz"), labels=labels, **dict(embeddings.items()))
+    Path(path).with_suffix(".json").write_text(json.dumps(recall_table(labels, recall), indent=1))
     return Path(path)

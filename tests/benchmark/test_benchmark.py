@@ -18,7 +18,7 @@ import numpy as np
 import psutil
 import pytest
 
-from plato_lerobot.benchmark.latents import tsne
+from plato_lerobot.benchmark.latents import primitive_recall, tsne
 from plato_lerobot.benchmark.results import mean_se
 from plato_lerobot.benchmark.runner import parse_eval_info
 
@@ -70,6 +70,10 @@ def test_smoke_preset_end_to_end(smoke):
         assert (out / name).read_bytes()[:8] == PNG, name
     embedding = np.load(out / "latents_tsne.npz")
     assert embedding["plato"].shape == (len(embedding["labels"]), 2)
+    separability = json.loads((out / "latents_tsne.json").read_text())
+    assert set(separability["knn5_recall"]) == {"plato", "play_lmp"}
+    assert sum(separability["interactions"].values()) == len(embedding["labels"])
+    assert all(0.0 <= r <= 1.0 for r in separability["knn5_recall"]["plato"].values())
     info = json.loads((out / "runs" / "plato" / "seed0" / "eval" / "eval_info.json").read_text())
     assert info["per_task"], "lerobot-eval wrote no episodes"
     for method in ("plato", "play_lmp", "play_gcbc"):
@@ -367,6 +371,36 @@ def test_notebook_matches_the_script():
     )
 
 
+def test_latent_recall_script_gives_the_benchmarks_numbers(smoke, tmp_path):
+    """benchmarks/latent_recall.py on the benchmark's own checkpoints and windows: the same recall."""
+    out, _ = smoke
+    runs = out / "runs"
+    table = tmp_path / "recall.json"
+    stdout = run(
+        [
+            sys.executable,
+            REPO / "benchmarks" / "latent_recall.py",
+            "--dataset",
+            out / "data" / "play_segmented",  # smoke has no held-out play: its figure uses the training play
+            "--max-points",
+            "100",
+            "--out",
+            table,
+            *(
+                f"{m}={runs / m / 'seed0' / 'train' / 'checkpoints' / 'last' / 'pretrained_model'}"
+                for m in ("plato", "play_lmp")
+            ),
+        ]
+    )
+    assert "| primitive | interactions | plato | play_lmp |" in stdout and "mean over primitives" in stdout
+    assert json.loads(table.read_text()) == json.loads((out / "latents_tsne.json").read_text())
+    script = [sys.executable, REPO / "benchmarks" / "latent_recall.py"]
+    assert "NAME=PATH" in run([*script, "--dataset", out, "x"], ok=False)
+    assert "not a LeRobotDataset root" in run([*script, "--dataset", out, "a=b"], ok=False)
+    no_model = run([*script, "--dataset", out / "data" / "play_segmented", f"a={out}"], ok=False)
+    assert "no config.json" in no_model and "Traceback" not in no_model
+
+
 def test_tsne_separates_clusters():
     rng = np.random.default_rng(0)
     x = np.concatenate([rng.normal(centre, 1.0, (40, 8)) for centre in (0.0, 6.0, 12.0)])
@@ -382,6 +416,18 @@ def test_tsne_separates_clusters():
     np.fill_diagonal(distances, np.inf)
     purity = (labels[np.argsort(distances, axis=1)[:, :5]] == labels[:, None]).mean()
     assert purity >= 0.95 and min(gaps) > 2 * spread
+
+
+def test_primitive_recall_tells_a_separate_primitive_from_one_lost_among_another():
+    """The t-SNE's number: "tip" drawn inside "push"'s cloud scores low, a cluster of its own scores 1."""
+    rng = np.random.default_rng(0)
+    push, lift = rng.normal(0.0, 1.0, (150, 4)), rng.normal(6.0, 1.0, (60, 4))
+    tip_among_pushes = rng.normal(0.0, 1.0, (20, 4))  # over 20 such draws, tip's recall was 0-0.1
+    labels = np.array(["push"] * 150 + ["lift"] * 60 + ["tip"] * 20)
+    recall = primitive_recall(np.concatenate([push, lift, tip_among_pushes]), labels)
+    assert recall["lift"] == 1.0 and recall["push"] > 0.9 and recall["tip"] < 0.3
+    tip_apart = rng.normal(-6.0, 1.0, (20, 4))
+    assert primitive_recall(np.concatenate([push, lift, tip_apart]), labels)["tip"] == 1.0
 
 
 def test_speed_at_contact_is_over_the_first_contact_frames_and_absent_without_contact():
@@ -466,7 +512,8 @@ def test_merged_seed_ranges_give_the_table_of_all_seeds_at_once(tmp_path):
         preset = {**committed, "seeds": seeds, **preset}
         return aggregate("block3d_platforms", tasks, ["plato"], trainings, evals[:: order or 1], preset, 0.0307)
 
-    whole, parts = table([0, 1, 2]), [table([0, 1]), table([2], diagnose_episodes=0)]
+    # the preset's prose (its time estimate) may change between the parts, as the diagnosis episodes may
+    whole, parts = table([0, 1, 2]), [table([0, 1]), table([2], diagnose_episodes=0, description="about 6 h")]
     for i, part in enumerate(parts):
         (tmp_path / f"part{i}.json").write_text(json.dumps(part))
     out = tmp_path / "merged"

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from plato_lerobot.benchmark.presets import METHOD_NAMES, paper_value, task_title
+from plato_lerobot.policies.common.config import split_test_time
 from plato_lerobot.worlds.registry import WORLDS
 
 SEGMENTATION_TEXT = {  # how the play was segmented (Preset.segmentation)
@@ -87,7 +88,7 @@ def aggregate(
                     [t["data_fraction"] for t in trains if t.get("data_fraction") is not None]
                 )[0],
                 "windows_per_frame": trains[0].get("windows_per_frame", 1) if trains else 1,
-                "policy_flags": trains[0].get("policy_flags", []) if trains else [],
+                "policy_flags": row_flags(trains[0] if trains else {}, runs[0] if runs else {}),
                 "diagnose": summarise_diagnoses([d for d in diagnoses or [] if d["method"] == method]),
             }
         )
@@ -100,6 +101,13 @@ def aggregate(
         "methods": rows,
         "copy_baseline_l1": copy_baseline_l1,
     }
+
+
+def row_flags(training: dict, evaluation: dict) -> list[str]:
+    """A row's ``--policy.*`` settings: what its training learned with, then how its evaluation acted
+    (the test-time periods; an evaluation from before they were kept apart acted with its training's)."""
+    learned, acted = split_test_time(training.get("policy_flags", []))
+    return learned + evaluation.get("test_time_flags", acted)
 
 
 # What may differ between the parts of one table (the description is the preset's prose, e.g. its time estimate).

@@ -38,6 +38,7 @@ from pathlib import Path
 
 from plato_lerobot.benchmark.presets import PLAY_METHODS, Preset
 from plato_lerobot.datasets.record import SHARDS_DIR
+from plato_lerobot.policies.common.config import split_test_time
 from plato_lerobot.worlds.registry import WORLDS
 
 BIN = Path(sys.executable).parent
@@ -79,7 +80,21 @@ SEGMENTED_BEFORE = {"segmentation": "contact", "false_contact": 0.0}  # what a s
 RECORDED_BEFORE = {"kind_weights": {}}  # what a recording without these keys used
 
 
+def upgraded(made: dict) -> dict:
+    """Stored settings in today's layout. Stages made before test-time flags were kept apart held
+    them among the training's ``policy_flags``: such a training still matches, and such an
+    evaluation or diagnosis acted with them."""
+    made = dict(made)
+    if isinstance(made.get("train"), dict):
+        made.setdefault("test_time_flags", split_test_time(made["train"].get("policy_flags", []))[1])
+        made["train"] = upgraded(made["train"])
+    if "policy_flags" in made:
+        made["policy_flags"] = split_test_time(made["policy_flags"])[0]
+    return made
+
+
 def setting_differences(made: dict, wanted: dict) -> list[str]:
+    made = upgraded(made)
     return [
         f"{key} {made.get(key)!r} (this run: {wanted[key]!r})"
         for key in wanted
@@ -249,12 +264,13 @@ class Benchmark:
     def stage_settings(self, kind: str, key: RunKey, eval_flags: tuple[str, ...] = ()) -> dict:
         """What makes a stage's result: everything that changes it, nothing that only changes its speed."""
         steps, batch = self.budget(key.method)
+        training_flags, test_time_flags = split_test_time([*self.policy_flags(key.method), *key.extra_flags])
         train = {
             "method": key.method,
             "seed": key.seed,
             "steps": steps,
             "batch_size": batch,
-            "policy_flags": [*self.policy_flags(key.method), *key.extra_flags],
+            "policy_flags": training_flags,
             "device": self.preset.device,
             "hours_of_play": self.preset.hours_of_play,
             **self.segmentation(),
@@ -266,10 +282,11 @@ class Benchmark:
                 "episodes_per_task": self.preset.episodes_per_task,
                 "eval_batch_size": self.eval_batch(),
                 "eval_flags": list(eval_flags),
+                "test_time_flags": test_time_flags,
                 "device": self.preset.device,
                 "train": train,
             }
-        return {"episodes": self.preset.diagnose_episodes, "train": train}
+        return {"episodes": self.preset.diagnose_episodes, "test_time_flags": test_time_flags, "train": train}
 
     def segmentation(self) -> dict:
         """How the play is segmented (a setting of the data and of every training on it)."""
@@ -511,6 +528,7 @@ class Benchmark:
             "seed": key.seed,
             "variant": key.variant,
             "eval_flags": list(eval_flags),
+            "test_time_flags": settings["test_time_flags"],
             "eval_s": seconds,
             **parse_eval_info(info),
             "settings": settings,
@@ -543,6 +561,7 @@ class Benchmark:
                 f"--world={self.world}",
                 f"--episodes={episodes}",
                 f"--output={tmp}",
+                *settings["test_time_flags"],
             ],
             f"diagnose_{key.folder}_seed{key.seed}",
             progress=True,
@@ -555,8 +574,22 @@ class Benchmark:
     def eval_args(
         self, key: RunKey, task: str, n: int, batch: int, out: Path, eval_flags: tuple[str, ...] = ()
     ) -> list[str]:
+        """The method's test-time flags (its config's periods, which a checkpoint trained before they
+        changed does not hold), then ``eval_flags``, which override them."""
+        overridden = {flag.split("=", 1)[0] for flag in eval_flags}
+        test_time = [
+            f for f in self.stage_settings("eval", key)["test_time_flags"] if f.split("=", 1)[0] not in overridden
+        ]
         return lerobot_eval_args(
-            self.checkpoint(key), self.world, task, n, batch, out, key.seed, self.preset.device, eval_flags
+            self.checkpoint(key),
+            self.world,
+            task,
+            n,
+            batch,
+            out,
+            key.seed,
+            self.preset.device,
+            (*test_time, *eval_flags),
         )
 
     @property

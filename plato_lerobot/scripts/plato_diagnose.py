@@ -42,6 +42,7 @@ from plato_lerobot.benchmark.diagnostics import (
     print_report,
 )
 from plato_lerobot.lifetime import follow_parent_from_env
+from plato_lerobot.policies.common.config import TEST_TIME_FIELDS
 from plato_lerobot.worlds.registry import WORLDS
 
 
@@ -73,10 +74,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--tasks", default="all", help="comma-separated tasks of the world, or all")
     parser.add_argument("--episodes", type=int, default=10, help="episodes per task")
     parser.add_argument("--output", type=Path, help="write the report as JSON here")
+    for field in TEST_TIME_FIELDS:  # lerobot-eval's own flags, so a diagnosis acts as the evaluation did
+        parser.add_argument(f"--policy.{field}", dest=field, type=int, help=f"override the checkpoint's {field}")
     args = parser.parse_args(argv)
     follow_parent_from_env()  # started by plato-benchmark: stop when it dies
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
+    if bad := [f"--policy.{f}" for f in TEST_TIME_FIELDS if getattr(args, f) is not None and getattr(args, f) < 1]:
+        parser.error(f"{' and '.join(bad)} must be >= 1 (steps between re-plans or GRU resets)")
     if not (Path(args.checkpoint) / "config.json").exists():
         parser.error(
             f"{args.checkpoint} has no config.json: pass a checkpoint's pretrained_model folder, "
@@ -112,6 +117,9 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(1)
     axes = RobotAxes.of(spec)
     loaded = load_policy(args.checkpoint)
+    for field in TEST_TIME_FIELDS:
+        if getattr(args, field) is not None:
+            setattr(loaded[0].config, field, getattr(args, field))
     report = diagnose(axes, args.checkpoint, loaded, tasks, args.episodes)
     if args.dataset is not None:
         report["copy_baseline_l1"] = copy_baseline_l1(args.dataset)

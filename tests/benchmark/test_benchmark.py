@@ -76,6 +76,11 @@ def test_smoke_preset_end_to_end(smoke):
     assert all(0.0 <= r <= 1.0 for r in separability["knn5_recall"]["plato"].values())
     info = json.loads((out / "runs" / "plato" / "seed0" / "eval" / "eval_info.json").read_text())
     assert info["per_task"], "lerobot-eval wrote no episodes"
+    # PLATO's test-time periods (configs/block2d/plato.json) reach its evaluation, diagnosis and row
+    for log in ("eval_plato_seed0", "diagnose_plato_seed0"):
+        assert "--policy.flush_horizon=10" in (out / "logs" / f"{log}.log").read_text().splitlines()[0], log
+    plato_row = next(row for row in results["methods"] if row["method"] == "plato")
+    assert plato_row["policy_flags"][-2:] == ["--policy.replan_horizon=20", "--policy.flush_horizon=10"]
     for method in ("plato", "play_lmp", "play_gcbc"):
         assert (out / "runs" / method / "seed0" / "train.done.json").exists()
         assert (out / "runs" / method / "seed0" / "eval.done.json").exists()
@@ -173,7 +178,8 @@ def test_test_time_ablation_evaluates_the_benchmarks_checkpoint_again_with_the_f
     assert not (out / "runs" / "plato+memory").exists()  # nothing retrained
     again = json.loads((out / "runs" / "plato" / "seed0" / "eval+memory.done.json").read_text())
     assert again["settings"]["eval_flags"] == [flag]
-    assert flag in (out / "logs" / "eval+memory_plato_seed0.log").read_text().splitlines()[0]  # lerobot-eval got it
+    command = (out / "logs" / "eval+memory_plato_seed0.log").read_text().splitlines()[0].split()
+    assert flag in command and "--policy.flush_horizon=10" not in command  # it overrides the config's period
     assert "evaluated again with `--policy.flush_horizon=1000`" in stdout
     again = run(
         [sys.executable, script, str(out), "--method", "plato", "--name", "memory", "--test-time", f"--flags={flag}"]
@@ -350,6 +356,7 @@ def test_diagnose_refuses_bad_input_with_the_fix(smoke):
     for args, message in (
         ([str(out)], "no config.json"),
         ([str(checkpoint), "--dataset", str(out / "data" / "play")], "not segmented"),
+        ([str(checkpoint), "--policy.flush_horizon=0"], "--policy.flush_horizon must be >= 1"),
     ):
         done = subprocess.run(
             [sys.executable, "-m", "plato_lerobot.scripts.plato_diagnose", "--checkpoint", *args],
@@ -399,6 +406,27 @@ def test_latent_recall_script_gives_the_benchmarks_numbers(smoke, tmp_path):
     assert "not a LeRobotDataset root" in run([*script, "--dataset", out, "a=b"], ok=False)
     no_model = run([*script, "--dataset", out / "data" / "play_segmented", f"a={out}"], ok=False)
     assert "no config.json" in no_model and "Traceback" not in no_model
+
+
+def test_test_time_periods_re_evaluate_a_checkpoint_and_never_retrain_it():
+    """A changed re-plan or GRU-reset period changes how a trained policy acts, not what it learned:
+    a rerun redoes the evaluation (and diagnosis) only, also of stages made before the two were kept apart."""
+    from plato_lerobot.benchmark.results import row_flags
+    from plato_lerobot.benchmark.runner import setting_differences
+
+    trained_before = {"steps": 3000, "policy_flags": ["--policy.horizon=20", "--policy.replan_horizon=20"]}
+    trained_now = {"steps": 3000, "policy_flags": ["--policy.horizon=20"]}
+    assert setting_differences(trained_before, trained_now) == []
+    assert setting_differences(trained_before, {**trained_now, "steps": 12}) == ["steps 3000 (this run: 12)"]
+    evaluated_before = {"episodes_per_task": 20, "eval_flags": [], "train": trained_before}
+    periods = ["--policy.replan_horizon=20", "--policy.flush_horizon=10"]
+    evaluation_now = {"episodes_per_task": 20, "eval_flags": [], "test_time_flags": periods, "train": trained_now}
+    assert setting_differences(evaluated_before, evaluation_now) == [
+        f"test_time_flags ['--policy.replan_horizon=20'] (this run: {periods!r})"
+    ]
+    assert setting_differences(evaluated_before, {**evaluation_now, "test_time_flags": periods[:1]}) == []
+    assert row_flags(trained_before, {}) == trained_before["policy_flags"]  # acted with its training's flags
+    assert row_flags(trained_now, evaluation_now) == ["--policy.horizon=20", *periods]
 
 
 def test_tsne_separates_clusters():

@@ -24,6 +24,15 @@ GOAL_MODES = ("paper", "released_code")
 TEST_TIME_FIELDS = ("replan_horizon", "flush_horizon")
 
 
+def split_test_time(flags: list[str]) -> tuple[list[str], list[str]]:
+    """(training flags, test-time flags) of ``--policy.<field>=<value>`` flags, each in its order.
+
+    A benchmark keeps them apart: changing how a policy acts re-evaluates a checkpoint, it does not retrain it.
+    """
+    test_time = [f for f in flags if any(f.startswith(f"--policy.{name}=") for name in TEST_TIME_FIELDS)]
+    return [f for f in flags if f not in test_time], test_time
+
+
 @dataclass
 class PlayConfig(PreTrainedConfig):
     """Fields every play policy has: the window, the recurrent policy, the optimiser, test time.
@@ -32,11 +41,13 @@ class PlayConfig(PreTrainedConfig):
         horizon: window length H in steps (10 Hz): Block2D 20, 3D worlds 40 (Block3D-Platforms
             PLATO 30). The policy is trained on the first H - 1 steps of each window (docs/reference.md, 'Losses').
         replan_horizon: at test time the plan (z from the prior mean) is recomputed every this many
-            steps (20 for every method; docs/reference.md, 'Test time').
+            steps (20 for every method as released; docs/reference.md, 'Test time'; Block2D's Play-LMP
+            config: 10).
         flush_horizon: at test time the policy GRU state is zeroed every this many steps; None
-            (default) is ``replan_horizon``, as released (the released ``flush_horizon``). A test-time
-            setting only: ``lerobot-eval --policy.path=CKPT --policy.flush_horizon=N`` applies it to any
-            checkpoint. From a zeroed state the policy sees one frame: a gripper half closed at the
+            (default) is ``replan_horizon``, as released (the released ``flush_horizon``). Block2D's
+            PLATO and Play-GCBC configs: 10, each method's best of the same four periods over three
+            training seeds (docs/results/block2d_cpu_flush_horizon.md). A test-time setting only:
+            ``lerobot-eval --policy.path=CKPT --policy.flush_horizon=N`` applies it to any checkpoint. From a zeroed state the policy sees one frame: a gripper half closed at the
             object reads the same whether it is closing or opening (the state holds no gripper velocity).
         policy_hidden_size: hidden size of the 2-layer policy GRU.
         policy_head_size: width of the hidden layers of the MLP after the GRU.

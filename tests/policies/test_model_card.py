@@ -171,6 +171,10 @@ def test_every_play_policy_gets_the_card(policy_type):
     assert cards.CITATION in card and "--env.type=plato_block2d" in command(card, "lerobot-eval")
     assert f"{type(policy).__name__}.from_pretrained" in card
     assert ModelCard(card).data.to_dict()["datasets"] == ["user/play"]
+    assert "| replan every (steps) | 20 |\n| policy GRU reset every (steps) | 20 |" in card  # as released
+    policy.config.flush_horizon = 10
+    card = str(policy.generate_model_card("user/play", policy_type, None, None))
+    assert "| policy GRU reset every (steps) | 10 |" in card
 
 
 def test_the_training_runs_eval_env_names_the_world(trained):

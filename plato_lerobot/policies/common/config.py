@@ -228,6 +228,11 @@ class PlayConfig(PreTrainedConfig):
         return masks[OBS_STATE], masks[OBS_ENV_STATE]
 
     @property
+    def gru_reset_every(self) -> int:
+        """Test-time steps between policy GRU resets: ``flush_horizon``, or at every re-plan as released."""
+        return self.flush_horizon or self.replan_horizon
+
+    @property
     def robot_dim(self) -> int:
         return self.input_features[OBS_STATE].shape[0]
 

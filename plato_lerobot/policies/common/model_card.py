@@ -32,6 +32,7 @@ ENV_PREFIX = "plato_"
 SETTINGS = (  # (config field, what the card calls it); fields a method lacks are skipped
     ("horizon", "window length H (steps at 10 Hz)"),
     ("replan_horizon", "replan every (steps)"),
+    ("gru_reset_every", "policy GRU reset every (steps)"),
     ("latent_dim", "latent plan size (entries of z)"),
     ("beta", "KL weight beta"),
     ("soft_boundary", "interaction soft boundary S"),

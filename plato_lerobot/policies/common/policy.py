@@ -306,7 +306,7 @@ class PlayPolicy(PreTrainedPolicy):
         It advances the episode state exactly like :meth:`select_action`.
         """
         robot, objects, goal = self._observation(batch)
-        if self._step % (self.config.flush_horizon or self.config.replan_horizon) == 0:
+        if self._step % self.config.gru_reset_every == 0:
             self._hidden = None
         if self._step % self.config.replan_horizon == 0 and self.latent_dim:
             prior_mean = self.prior(self.prior_input(robot, objects, goal)).mean

@@ -93,6 +93,13 @@ def upgraded(made: dict) -> dict:
     return made
 
 
+def acting_flags(test_time_flags: list[str], eval_flags: tuple[str, ...]) -> tuple[str, ...]:
+    """What ``lerobot-eval`` gets: the method's test-time periods (its config's, which a checkpoint
+    trained before they changed does not hold), then ``eval_flags``, which override them."""
+    overridden = {flag.split("=", 1)[0] for flag in eval_flags}
+    return (*(f for f in test_time_flags if f.split("=", 1)[0] not in overridden), *eval_flags)
+
+
 def setting_differences(made: dict, wanted: dict) -> list[str]:
     made = upgraded(made)
     return [
@@ -493,13 +500,14 @@ class Benchmark:
             shutil.rmtree(out)
         n = self.preset.episodes_per_task
         batch = self.eval_batch()
+        flags = acting_flags(settings["test_time_flags"], eval_flags)
         self.say(f"  eval {key.name}: all tasks in one lerobot-eval call, {n} episodes each (batch {batch})")
         log_name = f"{label}_{key.folder}_seed{key.seed}"
         try:
             if self.single_task_calls:
                 raise StageFailedError("task 'all' not supported (seen before)")
             _, seconds = self.execute(
-                f"eval {key.name}", self.eval_args(key, "all", n, batch, out, eval_flags), log_name, progress=True
+                f"eval {key.name}", self.eval_args(key, "all", n, batch, out, flags), log_name, progress=True
             )
             info = json.loads((out / "eval_info.json").read_text())
         except StageFailedError as error:
@@ -512,7 +520,7 @@ class Benchmark:
             for task in self.tasks:
                 _, took = self.execute(
                     f"eval {key.name} {task}",
-                    self.eval_args(key, task, n, batch, out / task, eval_flags),
+                    self.eval_args(key, task, n, batch, out / task, flags),
                     f"{log_name}_{task}",
                     progress=True,
                 )
@@ -574,22 +582,8 @@ class Benchmark:
     def eval_args(
         self, key: RunKey, task: str, n: int, batch: int, out: Path, eval_flags: tuple[str, ...] = ()
     ) -> list[str]:
-        """The method's test-time flags (its config's periods, which a checkpoint trained before they
-        changed does not hold), then ``eval_flags``, which override them."""
-        overridden = {flag.split("=", 1)[0] for flag in eval_flags}
-        test_time = [
-            f for f in self.stage_settings("eval", key)["test_time_flags"] if f.split("=", 1)[0] not in overridden
-        ]
         return lerobot_eval_args(
-            self.checkpoint(key),
-            self.world,
-            task,
-            n,
-            batch,
-            out,
-            key.seed,
-            self.preset.device,
-            (*test_time, *eval_flags),
+            self.checkpoint(key), self.world, task, n, batch, out, key.seed, self.preset.device, eval_flags
         )
 
     @property

@@ -47,7 +47,8 @@ class PlayConfig(PreTrainedConfig):
             (default) is ``replan_horizon``, as released (the released ``flush_horizon``). Block2D's
             PLATO and Play-GCBC configs: 10, each method's best of the same four periods over three
             training seeds (docs/results/block2d_cpu_flush_horizon.md). A test-time setting only:
-            ``lerobot-eval --policy.path=CKPT --policy.flush_horizon=N`` applies it to any checkpoint. From a zeroed state the policy sees one frame: a gripper half closed at the
+            ``lerobot-eval --policy.path=CKPT --policy.flush_horizon=N`` applies it to any checkpoint.
+            From a zeroed state the policy sees one frame: a gripper half closed at the
             object reads the same whether it is closing or opening (the state holds no gripper velocity).
         policy_hidden_size: hidden size of the 2-layer policy GRU.
         policy_head_size: width of the hidden layers of the MLP after the GRU.

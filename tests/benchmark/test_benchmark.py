@@ -195,7 +195,7 @@ def test_test_time_ablation_evaluates_the_benchmarks_checkpoint_again_with_the_f
         assert refused.returncode != 0 and refusal in refused.stderr
 
 
-@pytest.mark.slow  # ~60 s: gc_act trained 4 steps, both checkpoints evaluated (benchmarks/learning_curve.py)
+@pytest.mark.slow  # ~60 s: gc_act trained 4 steps, both checkpoints evaluated (benchmarks/learning_curve.py, curve_table.py)
 def test_learning_curve_counts_a_lerobot_policys_samples_and_keeps_finished_points(smoke, tmp_path):
     """benchmarks/learning_curve.py on the smoke play: gc_act's samples are steps x batch x its checkpoint's
     windows_per_frame (the play methods' preset value does not reach it), the extra --policy flags reach its
@@ -242,6 +242,31 @@ def test_learning_curve_counts_a_lerobot_policys_samples_and_keeps_finished_poin
     assert (
         curve_dir / "gc_act" / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors"
     ).stat().st_mtime == trained
+
+    # benchmarks/curve_table.py: a checkpoint of the curve as a table row beside the benchmark's rows
+    table = tmp_path / "table.json"
+    run(
+        [sys.executable, str(REPO / "benchmarks" / "curve_table.py"), "--row", f"ACT early={curve_dir}@2"]
+        + ["--row", f"ACT={curve_dir}", "--benchmark", str(out / "results.json"), "--out", str(table)]
+    )
+    rows = {row["label"]: row for row in json.loads(table.read_text())["rows"]}
+    assert (rows["ACT early"]["steps"], rows["ACT early"]["samples"], rows["ACT early"]["windows_per_frame"]) == (
+        2,
+        16,
+        2,
+    )
+    assert rows["ACT"]["steps"] == 4 and rows["ACT"]["tasks"]["lift"]["per_seed"] == [points[1]["tasks"]["lift"]]
+    assert (
+        rows["PLATO"]["samples"]
+        == rows["PLATO"]["steps"] * rows["PLATO"]["batch_size"] * rows["PLATO"]["windows_per_frame"]
+    )
+    shutil.copytree(curve_dir, tmp_path / "curve_again")  # the same seed twice is not two seeds
+    refused = run(
+        [sys.executable, str(REPO / "benchmarks" / "curve_table.py"), "--row", f"ACT={tmp_path}/curve*"]
+        + ["--out", str(table)],
+        ok=False,
+    )
+    assert "the runs repeat a seed ([0, 0])" in refused
 
 
 def test_the_example_loads_the_shipped_plato_with_no_arguments(tmp_path):

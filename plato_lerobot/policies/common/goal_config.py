@@ -45,7 +45,9 @@ class GoalConditioning:
         changepoint_weight: 1 (default): LeRobot's frames, uniform over the play. w > 1: the frames
             whose action differs from the previous frame's are drawn w times as often as the others
             (needs ``chunks_from_memory``), the chunk losses' form of the play methods' loss weight of
-            the same name (30 there; :mod:`plato_lerobot.policies.common.chunks`). Not yet ablated.
+            the same name (30 there; :mod:`plato_lerobot.policies.common.chunks`). Ablated in Block2D
+            at PLATO's 384k samples, 2 seeds: w = 30 takes ACT from 30.4 to 24.6 % and leaves Diffusion
+            Policy at 32.5 / 31.1 %, so 1 stays (docs/results/block2d_cpu_lerobot_changepoint.md).
     """
 
     goal_source: str = "hindsight"

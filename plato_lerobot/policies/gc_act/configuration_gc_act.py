@@ -25,7 +25,7 @@ class GCACTConfig(GoalConditioning, ACTConfig):
             as the play methods' window H = 20 and replanning every 20 steps.
         n_action_steps: 10: half a chunk is executed before ACT predicts again (every second),
             so a push reacts to where the block went within 1 s; 20 (open loop for a whole chunk)
-            and 1 (with ``temporal_ensemble_coeff``) are the two ends. Measured at 384k samples, 2 seeds:
+            and 1 (with ``temporal_ensemble_coeff``) are the two ends. Measured at 384k samples, 2 seeds, width 128:
             5 / 10 / 20 read 28.6 / 30.4 / 30.0 %, one seed's noise apart
             (docs/results/block2d_cpu_lerobot_changepoint.md).
         dim_model, dim_feedforward, n_heads: 256 / 1024 / 8 instead of 512 / 3200 / 8: three input

@@ -22,9 +22,10 @@ class GCDiffusionConfig(GoalConditioning, DiffusionConfig):
         n_obs_steps, horizon, n_action_steps: 2 / 16 / 8, Diffusion Policy's low-dimensional PushT
             setting (LeRobot's are 2 / 64 / 32 in 0.6.1): a 16-step (1.6 s) chunk at 10 Hz spans a reach
             or push stage of Block2D's 30-100 step goal demos, and 8 steps (0.8 s) run before the next
-            denoising (4 / 8 / 12 read 30.7 / 32.5 / 34.6 % at 384k samples over 2 seeds, one seed's
-            noise apart: docs/results/block2d_cpu_lerobot_changepoint.md). ``horizon`` must be a
-            multiple of 2 ** len(down_dims).
+            denoising (4 / 8 / 12 read 30.7 / 32.5 / 34.6 % at 384k samples over 2 seeds with
+            ``down_dims`` (64, 128, 256), one seed's noise apart:
+            docs/results/block2d_cpu_lerobot_changepoint.md). ``horizon`` must be a multiple of
+            2 ** len(down_dims).
         drop_n_last_frames: 7 = horizon - n_action_steps - n_obs_steps + 1 (as LeRobot's).
         down_dims: (128, 256, 512) instead of (512, 1024, 2048): a 13-D condition and a 3-D action
             (Block2D) need no 250M-parameter U-Net on a CPU. (64, 128, 256) makes a batch-64 CPU step

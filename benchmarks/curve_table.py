@@ -23,6 +23,7 @@ import glob
 import json
 from pathlib import Path
 
+from plato_lerobot.benchmark.presets import task_title
 from plato_lerobot.benchmark.results import fmt, mean_se
 from plato_lerobot.scripts.plato_benchmark import world_tasks
 from plato_lerobot.worlds.registry import WORLDS
@@ -124,7 +125,7 @@ def benchmark_rows(path: Path, tasks: list[str]) -> list[dict]:
 
 
 def markdown(world: str, tasks: list[str], rows: list[dict]) -> str:
-    titles = [WORLDS[world].paper.title(t) if WORLDS[world].paper else t for t in tasks]
+    titles = [task_title(world, t) for t in tasks]
     lines = [
         "| method | seeds | steps x batch x windows | samples | " + " | ".join(titles) + " | average |",
         "|---" * (len(tasks) + 5) + "|",

@@ -19,17 +19,20 @@ from plato_lerobot.worlds.registry import WorldSpec
 
 @dataclass(frozen=True)
 class RobotAxes:
-    """Where a world keeps the robot's position and velocity (in ``observation.state``) and the
-    waypoint's position (in ``action``), read from its registry names, and how distances are reported."""
+    """Where a world keeps the robot's position and velocity (in ``observation.state``), the
+    waypoint's position (in ``action``) and the object's position (in ``observation.environment_state``
+    and the goal), read from its registry names, and how distances are reported."""
 
     world: str
     gym_id: str
     position: list[int]
     velocity: list[int]
     target: list[int]
+    object_position: list[int]
     unit: str  # of the reported distances: px (Block2D) or mm (the Panda worlds, which work in m)
     scale: float  # world length -> unit
     rest_speed: float  # a robot slower than this (world length per second) is at rest
+    min_travel: float  # a goal closer than this (world length) to the object's start asks no motion of it
 
     @classmethod
     def of(cls, spec: WorldSpec) -> RobotAxes:
@@ -42,10 +45,14 @@ class RobotAxes:
             [names.index(prefix + a) for a in axes],
             [names.index(f"{prefix}v{a}") for a in axes],
             [spec.action_names.index(f"target_{a}") for a in axes],
+            # the (first) object's position leads its state in every world, the goal has the same layout
+            [spec.environment_state_names.index(a) for a in axes],
             unit="mm" if metres else "px",
             scale=1000.0 if metres else 1.0,
             # Block2D's kinematic ego reads exactly 0 when stopped; the OSC holding a pose < 1e-4 m/s.
             rest_speed=0.005 if metres else 1.0,
+            # a goal this close to the start asks no motion of the centre (rotations, drawer and door tasks)
+            min_travel=0.01 if metres else 5.0,
         )
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -65,6 +72,22 @@ def contact_speed(speeds: list[float], contacts: list[bool]) -> float | None:
     fast one tips), and the mean speed over a whole episode hides it."""
     touching = [speed for speed, contact in zip(speeds, contacts, strict=True) if contact][:CONTACT_FRAMES]
     return float(np.mean(touching)) if touching else None
+
+
+def object_travel(axes: RobotAxes, positions: np.ndarray, goal: np.ndarray) -> dict:
+    """How the object's centre moved against the goal: its closest approach, and how far it went past.
+
+    ``positions`` (T + 1, d) runs from the start. "Past the goal" is the furthest progress along the
+    start -> goal line beyond the goal itself (negative: it never got there), None for a goal that asks
+    no motion of the centre. A lift that overshoots its goal height and a lift that never leaves the
+    surface both fail the same success test; these two numbers tell them apart."""
+    start, wanted = positions[0], goal - positions[0]
+    closest = float(axes.distance(positions, goal).min())
+    length = float(np.linalg.norm(wanted))
+    if length < axes.min_travel:
+        return {"object_closest": closest, "object_past_goal": None}
+    progress = (positions - start) @ (wanted / length)
+    return {"object_closest": closest, "object_past_goal": float(progress.max() - length) * axes.scale}
 
 
 def load_policy(checkpoint: str):
@@ -188,6 +211,7 @@ def rollout(
     if plan is not None:
         policy.fix_plan(plan)
     success, speeds, contacts, first = False, [], [], None
+    objects = [obs[F.ENV_ENVIRONMENT_STATE][axes.object_position]]
     while True:
         with torch.no_grad():
             action = postprocess(policy.select_action(preprocess(to_policy(obs))))[0].numpy()
@@ -201,6 +225,7 @@ def rollout(
         obs, _, terminated, truncated, info = env.step(action)
         speeds.append(float(axes.speed(obs[F.ENV_AGENT_POS])))
         contacts.append(bool(info[F.INFO_CONTACT]))
+        objects.append(obs[F.ENV_ENVIRONMENT_STATE][axes.object_position])
         success = success or bool(info[F.INFO_IS_SUCCESS])
         if terminated or truncated:
             env.close()
@@ -209,6 +234,7 @@ def rollout(
                 "speed": float(np.mean(speeds)),
                 "contact_speed": contact_speed(speeds, contacts),
                 **first,
+                **object_travel(axes, np.array(objects), obs[F.ENV_GOAL][axes.object_position]),
             }
 
 
@@ -254,10 +280,16 @@ def mean_of_measured(values: list[float | None]) -> float | None:
 
 
 def summarise(rows: list[dict]) -> dict:
+    """Means over a task's episodes; the object's travel also over its failed episodes alone (``failed_*``,
+    None when none failed), since where the object went matters where it did not reach the goal."""
     summary = {key: mean_of_measured([r[key] for r in rows]) for key in ("demo_speed", "demo_contact_speed")}
     for source in ("prior", "posterior"):
         if source in rows[0]:
             summary[source] = {key: mean_of_measured([r[source][key] for r in rows]) for key in rows[0][source]}
+            failed = [r[source] for r in rows if not r[source]["success"]]
+            for key in ("object_closest", "object_past_goal"):
+                if key in rows[0][source]:
+                    summary[source][f"failed_{key}"] = mean_of_measured([r[key] for r in failed])
     return summary
 
 
@@ -275,7 +307,7 @@ def print_report(report: dict) -> None:
     )
     print(
         header + f"  1st waypoint: err / from robot / demo's from robot ({unit})  robot speed / demo speed ({unit}/s)"
-        "  at contact / demo's"
+        f"  at contact / demo's  failures' object: closest to goal / past it ({unit})"
     )
     for task, row in tasks.items():
         line = f"{task:<15} {row['prior']['success']:>13.0%}"
@@ -288,6 +320,8 @@ def print_report(report: dict) -> None:
         )
         line += f"  {waypoint:>52}  {p['speed']:>15.1f} / {row['demo_speed']:.1f}"
         line += f"  {speed_text(p['contact_speed']):>10} / {speed_text(row['demo_contact_speed'])}"
+        closest, past = p["failed_object_closest"], p["failed_object_past_goal"]
+        line += f"  {'-' if closest is None else f'{closest:.1f}':>27} / {'-' if past is None else f'{past:+.1f}'}"
         print(line)
     mean = {
         source: np.mean([row[source]["success"] for row in tasks.values()])

@@ -12,6 +12,9 @@ world: distances in px in Block2D, in mm in the Panda worlds, where "the robot" 
 * the mean robot speed of the rollouts next to the goal demos': a policy that barely moves shows
   here first; and its speed over the first 5 frames in contact with the object: a push that meets a
   tall Block2D block at half the demos' speed slides it instead of tipping it;
+* where the object went: its closest approach to the goal, and how far it went past the goal along
+  the start -> goal line (negative: it stopped short): a lift that overshoots the goal height and
+  one that never leaves the surface fail alike, and these tell them apart;
 
 and, from the dataset, the normalised L1 of the "copy" baseline (the previous action held), the
 floor a learned policy's training L1 must beat by a wide margin to have learned anything but

@@ -340,6 +340,8 @@ def test_diagnose_reports_prior_and_posterior_rollouts(smoke, tmp_path):
             assert 0.0 <= row[source]["success"] <= 1.0 and row[source]["speed"] >= 0.0
             assert row[source]["contact_speed"] is None or row[source]["contact_speed"] >= 0.0
             assert row[source]["demo_first_waypoint_from_robot"] > 5.0  # a reach target, not the ego itself
+            assert row[source]["object_closest"] >= 0.0
+            assert row[source]["object_past_goal"] is not None  # a push and a lift move the block's centre
 
 
 def test_diagnose_finds_the_robot_in_every_world():
@@ -352,6 +354,8 @@ def test_diagnose_finds_the_robot_in_every_world():
     for name in ("block3d_flat", "block3d_platforms", "mug3d_platforms", "playroom3d"):
         hand = RobotAxes.of(WORLDS[name])
         assert (hand.position, hand.velocity, hand.target, hand.unit) == ([0, 1, 2], [6, 7, 8], [0, 1, 2], "mm"), name
+        assert hand.object_position == [0, 1, 2], name  # the (first) object's x, y, z lead its state
+    assert ego.object_position == [0, 1]
     # An end-effector at 1 mm/s rests, at 50 mm/s it moves; the first frame starts a stage; contact wins.
     state, action = np.zeros((4, 15), np.float32), np.zeros((4, 7), np.float32)
     state[:, 6] = [0.0, 0.001, 0.05, 0.05]
@@ -481,6 +485,25 @@ def test_primitive_recall_tells_a_separate_primitive_from_one_lost_among_another
     assert recall["lift"] == 1.0 and recall["push"] > 0.9 and recall["tip"] < 0.3
     tip_apart = rng.normal(-6.0, 1.0, (20, 4))
     assert primitive_recall(np.concatenate([push, lift, tip_apart]), labels)["tip"] == 1.0
+
+
+def test_object_travel_tells_an_overshoot_from_a_stop_short():
+    """A Block2D lift whose goal is 50 px up: one run goes to 80 and falls back, one stops at 20."""
+    from plato_lerobot.benchmark.diagnostics import RobotAxes, object_travel
+    from plato_lerobot.worlds.registry import WORLDS
+
+    ego, goal = RobotAxes.of(WORLDS["block2d"]), np.array([100.0, 150.0])
+    overshoot = np.array([[100.0, 100.0], [100.0, 140.0], [103.0, 180.0], [100.0, 100.0]])
+    short = np.array([[100.0, 100.0], [100.0, 110.0], [100.0, 120.0]])
+    assert object_travel(ego, overshoot, goal) == pytest.approx({"object_closest": 10.0, "object_past_goal": 30.0})
+    assert object_travel(ego, short, goal) == pytest.approx({"object_closest": 30.0, "object_past_goal": -30.0})
+    turned_in_place = object_travel(ego, overshoot[:1].repeat(3, axis=0), overshoot[0] + 2.0)  # a rotation task
+    assert turned_in_place["object_past_goal"] is None and turned_in_place["object_closest"] == pytest.approx(
+        2.83, 0.01
+    )
+    hand = RobotAxes.of(WORLDS["block3d_platforms"])  # metres in, mm out
+    lift = np.array([[0.5, 0.0, 0.02], [0.5, 0.0, 0.05], [0.5, 0.0, 0.03]])
+    assert object_travel(hand, lift, np.array([0.5, 0.0, 0.12]))["object_past_goal"] == pytest.approx(-70.0)
 
 
 def test_speed_at_contact_is_over_the_first_contact_frames_and_absent_without_contact():

@@ -30,7 +30,7 @@ from lerobot.processor import PolicyProcessorPipeline
 
 import lerobot_policy_plato  # noqa: F401  (registers the policy and env types, as LeRobot's CLIs do)
 from plato_lerobot import features as F
-from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.features import ACTION, INTERACTION_END, INTERACTION_START, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.batching import Windows
 from plato_lerobot.policies.common.goal_conditioning import AppendGoalStep, HindsightGoals
 from plato_lerobot.policies.common.sampler import EpisodeSelectionError
@@ -187,6 +187,36 @@ def test_hindsight_goals_are_future_object_states_of_the_same_episode(play):
         g = min(t + ahead[t], last)
         assert episode[g] == episode[t] and (g > t or t == last) and g - t <= 5
         np.testing.assert_allclose(drawn[t], (objects[g] - mean) / (std + 1e-8), rtol=1e-4, atol=1e-4)
+
+
+def test_hindsight_goals_after_contact_are_the_states_the_contacts_leave(play):
+    """``goal_after_contact``: a goal drawn inside a contact run is the object state of the first frame after it."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    meta = metadata(play)
+    plain = HindsightGoals(play["segmented"], make_config("gc_act", hindsight_horizon=6), meta.stats)
+    moved = HindsightGoals(
+        play["segmented"], make_config("gc_act", hindsight_horizon=6, goal_after_contact=True), meta.stats
+    )
+    columns = ["index", "episode_index", INTERACTION_START, INTERACTION_END]
+    table = pa.concat_tables(
+        pq.read_table(f, columns=columns) for f in sorted(play["segmented"].glob("data/*/*.parquet"))
+    ).sort_by("index")
+    episode, start, end = (table.column(c).to_numpy().reshape(-1) for c in columns[1:])
+    first = {e: int(np.flatnonzero(episode == e)[0]) for e in np.unique(episode)}
+    anchors = np.arange(len(episode))
+    ahead = np.random.default_rng(0).integers(1, 6, size=len(anchors))
+    drawn = moved.draw(anchors, np.random.default_rng(0)).numpy()
+    moved_count = 0
+    for t in anchors:
+        last = np.flatnonzero(episode == episode[t])[-1]
+        g = min(t + ahead[t], last)
+        local = g - first[episode[g]]
+        if start[g] >= 0 and start[g] <= local < end[g]:
+            g, moved_count = min(first[episode[g]] + end[g], last), moved_count + 1
+        np.testing.assert_allclose(drawn[t], plain.goals[g].numpy(), rtol=1e-6, atol=1e-6)
+    assert moved_count > 0
 
 
 @pytest.mark.parametrize("policy_type", GC_TYPES)

@@ -179,6 +179,35 @@ def test_a_draw_that_a_few_short_episodes_dominate_is_warned(caplog):
     assert "1 of 21 episodes (0.0 % of the windows; 9-9 frames long) get 91 % of the draws" in caplog.text
 
 
+def test_goals_inside_a_contact_move_to_its_end_and_no_other_frame_moves():
+    """Written from the rule: frames cs .. ce - 1 of an interaction stand for ce (L - 1 if the contact ends the episode)."""
+    frames, interactions = synthetic_frames()
+    expected = np.arange(int(frames.offsets[-1]))
+    for base, length, _, cs, ce, _ in interactions:
+        expected[base + cs : base + ce] = base + min(ce, length - 1)
+    mapped = frames.goals_after_contact()
+    assert (mapped == expected).all()
+    assert (mapped != np.arange(len(mapped))).sum() > 10  # the synthetic contacts hold frames that move
+
+
+@pytest.mark.parametrize("goal_mode", ["paper", "released_code"])
+def test_goal_after_contact_changes_the_goals_only(goal_mode):
+    """Same draws, the same windows; each goal (both of PLATO's and the windows') is the mapped released one."""
+    frames, _ = synthetic_frames()
+    mapped = frames.goals_after_contact()
+    plain = InteractionSampler(frames, H, S, S, goal_mode).sample(np.random.default_rng(6), 5000)
+    moved = InteractionSampler(frames, H, S, S, goal_mode, goal_after_contact=True).sample(
+        np.random.default_rng(6), 5000
+    )
+    assert (moved.window == plain.window).all() and (moved.pre_window == plain.pre_window).all()
+    assert (moved.goal == mapped[plain.goal]).all() and (moved.pre_goal == mapped[plain.pre_goal]).all()
+    assert (moved.goal != plain.goal).any()
+    plain = WindowSampler(frames, H, "uniform").sample(np.random.default_rng(7), 5000)
+    moved = WindowSampler(frames, H, "uniform", goal_after_contact=True).sample(np.random.default_rng(7), 5000)
+    assert (moved.window == plain.window).all() and (moved.goal == mapped[plain.goal]).all()
+    assert (moved.goal != plain.goal).any()
+
+
 def test_an_off_by_one_sampler_is_caught():
     """The exactness check has teeth: shifting every goal by one frame must fail it."""
     frames, interactions = synthetic_frames()

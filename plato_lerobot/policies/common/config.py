@@ -75,6 +75,11 @@ class PlayConfig(PreTrainedConfig):
             the scene are the changepoints (keyframe weighting, Wen et al., ICML 2021). 1 is the
             released code's plain mean; the default 30 and its ablation are in docs/notes.md ("The
             copycat problem").
+        goal_after_contact: a hindsight goal that falls inside a contact run is moved to the first frame
+            after the run (every sampler: PLATO's two windows, Play-LMP's and Play-GCBC's windows). False
+            (default) is the released rule, the window's own last frame, which puts 25-50 % of PLATO's
+            Block2D goals mid-contact, a median 4-8 frames before the contact ends; there the object is
+            caught mid-motion while the labels still push on (docs/notes.md, "Goals caught mid-contact").
         goal_statistics: whose statistics normalise the goal. ``object_state`` (default, as the
             released code): ``observation.environment_state``'s, since a goal is an object state;
             ``goal``: ``observation.goal``'s own, i.e. those of the post-interaction states
@@ -132,6 +137,7 @@ class PlayConfig(PreTrainedConfig):
     masked_policy_inputs: list[str] = field(default_factory=list)
     masked_input_dropout: float = 0.0
     changepoint_weight: float = 30.0
+    goal_after_contact: bool = False
     goal_statistics: str = "object_state"
     windows_per_frame: int = 1
     state_noise_std: float = 0.0

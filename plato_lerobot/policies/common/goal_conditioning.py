@@ -53,10 +53,11 @@ from lerobot.processor import (
 from torch import Tensor
 
 from plato_lerobot.datasets.integrity import NonFiniteDataError, non_finite_message
-from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.features import ACTION, INTERACTION_END, INTERACTION_START, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.chunks import MemoryChunks
 from plato_lerobot.policies.common.noise import gaussian
 from plato_lerobot.policies.common.processing import normalising_stats
+from plato_lerobot.policies.common.sampler import goals_after_contact
 
 GC_DIVERGED_FIX = (
     "If the data are finite (the goal sampler checks them), the run diverged: lower --policy.optimizer_lr."
@@ -110,9 +111,14 @@ class HindsightGoals:
     def __init__(self, root: Path | str, config, stats: dict):
         from plato_lerobot.datasets.frames import read_columns
 
-        columns, offsets = read_columns(root, ["episode_index", OBS_STATE, OBS_ENV_STATE, ACTION])
+        ranges = [INTERACTION_START, INTERACTION_END] if config.goal_after_contact else []
+        columns, offsets = read_columns(root, ["episode_index", OBS_STATE, OBS_ENV_STATE, ACTION, *ranges])
         episode = columns.pop("episode_index")
         self.last = np.repeat(offsets[1:] - 1, np.diff(offsets)).astype(np.int64)  # each frame's episode end
+        self.goal_frame = None  # the frame a drawn goal stands for: itself, or its contact's end
+        if config.goal_after_contact:
+            start, end = (columns.pop(key).astype(np.int64).reshape(-1) for key in ranges)
+            self.goal_frame = goals_after_contact(offsets, start, end)
         if problem := non_finite_message(root, columns, episode):
             raise NonFiniteDataError(problem)  # LeRobot's loader would hand these frames to the model as they are
         objects = columns[OBS_ENV_STATE].astype(np.float32)
@@ -124,9 +130,13 @@ class HindsightGoals:
         self.horizon = config.hindsight_horizon
 
     def draw(self, anchors: np.ndarray, rng: np.random.Generator) -> Tensor:
-        """(B, g) normalised goals: frame min(t + k, episode end), k uniform in [1, H - 1]."""
+        """(B, g) normalised goals: frame min(t + k, episode end), k uniform in [1, H - 1] (moved to the end
+        of its contact under ``goal_after_contact``)."""
         ahead = rng.integers(1, self.horizon, size=len(anchors))
-        return self.goals[torch.from_numpy(np.minimum(anchors + ahead, self.last[anchors]))]
+        frame = np.minimum(anchors + ahead, self.last[anchors])
+        if self.goal_frame is not None:
+            frame = self.goal_frame[frame]
+        return self.goals[torch.from_numpy(frame)]
 
 
 class GoalConditionedTraining:

@@ -30,6 +30,9 @@ class GoalConditioning:
             name (docs/training.md, "Goal statistics").
         hindsight_horizon: H of the hindsight rule: the goal is k steps ahead, k uniform in [1, H - 1],
             clipped to the episode's last frame. 20 = Play-GCBC's Block2D window.
+        goal_after_contact: a hindsight goal inside a contact run is moved to the first frame after
+            the run, as the play methods' field of the same name (docs/notes.md, "Goals caught
+            mid-contact"). False (default): the frame as drawn.
         state_noise_std: std of Gaussian noise added to the normalised ``state_noise_keys`` of each
             training batch (:mod:`plato_lerobot.policies.common.noise`); 0 disables it.
         state_noise_keys: which inputs get the noise: any of ``observation.state``,
@@ -53,6 +56,7 @@ class GoalConditioning:
     goal_source: str = "hindsight"
     goal_statistics: str = "object_state"
     hindsight_horizon: int = 20
+    goal_after_contact: bool = False
     state_noise_std: float = 0.0
     state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
     chunks_from_memory: bool = True

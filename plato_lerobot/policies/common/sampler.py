@@ -64,6 +64,10 @@ class PlayFrames:
     def episode_lengths(self) -> np.ndarray:
         return np.diff(self.offsets)
 
+    def goals_after_contact(self) -> np.ndarray:
+        """Every frame's goal frame under ``goal_after_contact`` (:func:`goals_after_contact`)."""
+        return goals_after_contact(self.offsets, self.ranges[INTERACTION_START], self.ranges[INTERACTION_END])
+
     @classmethod
     def from_root(cls, root: Path | str, features: dict, repo_id: str = "") -> PlayFrames:
         """Read a segmented LeRobotDataset's parquet files (low-dimensional columns only), every episode.
@@ -220,11 +224,20 @@ class InteractionSampler:
     window's own last frame.
     """
 
-    def __init__(self, frames: PlayFrames, horizon: int, soft_boundary: int, init_soft_boundary: int, goal_mode: str):
+    def __init__(
+        self,
+        frames: PlayFrames,
+        horizon: int,
+        soft_boundary: int,
+        init_soft_boundary: int,
+        goal_mode: str,
+        goal_after_contact: bool = False,
+    ):
         if goal_mode not in GOAL_MODES:
             raise ValueError(f"goal_mode must be one of {GOAL_MODES}, got {goal_mode!r}.")
         self.horizon, self.soft_boundary, self.init_soft_boundary = horizon, soft_boundary, init_soft_boundary
         self.goal_mode = goal_mode
+        self.goal_frame = frames.goals_after_contact() if goal_after_contact else None
         table = interaction_table(frames)
         if not len(table["episode"]):
             raise ValueError("the segmented dataset has no interactions: nothing to train PLATO on.")
@@ -251,8 +264,11 @@ class InteractionSampler:
             pre_goal = goal
         else:
             goal, pre_goal = window[:, -1], pre_window[:, -1]
+        goal, pre_goal = goal + base, pre_goal + base
+        if self.goal_frame is not None:
+            goal, pre_goal = self.goal_frame[goal], self.goal_frame[pre_goal]
         b = base[:, None]
-        return InteractionDraw(k, window + b, pre_window + b, goal + base, pre_goal + base)
+        return InteractionDraw(k, window + b, pre_window + b, goal, pre_goal)
 
 
 def interaction_table(frames: PlayFrames) -> dict[str, np.ndarray]:
@@ -301,10 +317,12 @@ class WindowSampler:
     falling through the desk; given one start each they took 67 % of the draws under the
     released weighting). ``released_code``: episode drawn with probability proportional to 1 / n
     (the code's inverse weighting), so short episodes are over-sampled; ``uniform``: proportional
-    to n, i.e. every window equally likely. The goal is the window's last frame (hindsight relabelling).
+    to n, i.e. every window equally likely. The goal is the window's last frame (hindsight relabelling),
+    or with ``goal_after_contact`` the end of the contact that frame is in (:func:`goals_after_contact`).
     """
 
-    def __init__(self, frames: PlayFrames, horizon: int, mode: str):
+    def __init__(self, frames: PlayFrames, horizon: int, mode: str, goal_after_contact: bool = False):
+        self.goal_frame = frames.goals_after_contact() if goal_after_contact else None
         lengths = frames.episode_lengths
         self.horizon, self.offsets, self.lengths = horizon, frames.offsets, lengths
         self.n_starts = np.maximum(lengths - horizon, 0)
@@ -323,7 +341,28 @@ class WindowSampler:
         episode = rng.choice(len(self.lengths), size=batch_size, p=self.probabilities)
         first = rng.integers(0, self.n_starts[episode])
         window = first[:, None] + np.arange(self.horizon) + self.offsets[episode][:, None]
-        return WindowDraw(window, window[:, -1])
+        goal = window[:, -1] if self.goal_frame is None else self.goal_frame[window[:, -1]]
+        return WindowDraw(window, goal)
+
+
+def goals_after_contact(offsets: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Global frame -> the frame a goal drawn there stands for under ``goal_after_contact``.
+
+    ``offsets`` are the episode boundaries, ``start`` / ``end`` every frame's ``interaction_start`` /
+    ``interaction_end`` (episode-relative, -1 outside an interaction). A frame inside a contact run
+    (``start <= frame < end``) maps to the first frame after the run, the episode's last frame where
+    the run reaches it; every other frame maps to itself. Why: a hindsight goal drawn mid-contact
+    shows the object caught mid-motion while the window's labels still push on (a block halfway up
+    a lift whose waypoint is still above it), which teaches a policy to carry on past a goal it has
+    reached; the evaluation's goals are the state an interaction leaves behind (docs/notes.md,
+    "Goals caught mid-contact").
+    """
+    lengths = np.diff(offsets)
+    episode = np.repeat(np.arange(len(lengths)), lengths)
+    base = offsets[episode]
+    frame = np.arange(int(offsets[-1]))
+    inside = (start >= 0) & (start <= frame - base) & (frame - base < end)
+    return np.where(inside, base + np.minimum(end, lengths[episode] - 1), frame)
 
 
 class ShortEpisodesError(ValueError):

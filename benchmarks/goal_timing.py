@@ -19,16 +19,14 @@ from pathlib import Path
 import numpy as np
 
 from plato_lerobot.benchmark.latents import primitive_labels
-from plato_lerobot.features import INTERACTION_END, INTERACTION_START
 from plato_lerobot.policies.common.sampler import InteractionSampler, PlayFrames, WindowSampler
 
 
 def mid_contact(frames: PlayFrames, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per goal frame: is it inside a contact run, and how many frames before the run's end it lies."""
-    base = frames.offsets[np.searchsorted(frames.offsets, goal, side="right") - 1]
-    start, end = frames.ranges[INTERACTION_START][goal], frames.ranges[INTERACTION_END][goal]
-    local = goal - base
-    return (start >= 0) & (start <= local) & (local < end), end - local
+    """Per goal frame: is it inside a contact run, and how many frames before the run's end it lies
+    (the move ``goal_after_contact`` makes; a goal in a contact that ends the episode stays put)."""
+    moved_to = frames.goals_after_contact()[goal]
+    return moved_to != goal, moved_to - goal
 
 
 def table(name: str, labels: np.ndarray, inside: np.ndarray, before: np.ndarray) -> dict:

@@ -437,6 +437,20 @@ def test_latent_recall_script_gives_the_benchmarks_numbers(smoke, tmp_path):
     assert "no config.json" in no_model and "Traceback" not in no_model
 
 
+def test_goal_timing_counts_the_goals_caught_mid_contact(smoke, tmp_path):
+    """benchmarks/goal_timing.py on the smoke play: a share of each sampler's goals lies inside a contact."""
+    out, _ = smoke
+    table = tmp_path / "goal_timing.json"
+    script = [sys.executable, REPO / "benchmarks" / "goal_timing.py"]
+    stdout = run([*script, "--dataset", out / "data" / "play_segmented", "--draws", "5000", "--out", table])
+    assert stdout.count("| primitive | goals drawn | mid-contact |") == 2
+    report = json.loads(table.read_text())
+    for sampler in ("plato", "windows"):
+        assert 0.0 < report[sampler]["all"] < 1.0, sampler  # play pushes through contacts; not every goal is in one
+        assert all(row["draws"] > 0 for row in report[sampler]["per_primitive"].values())
+    assert "not a LeRobotDataset root" in run([*script, "--dataset", out], ok=False)
+
+
 def test_test_time_periods_re_evaluate_a_checkpoint_and_never_retrain_it():
     """A changed re-plan or GRU-reset period changes how a trained policy acts, not what it learned:
     a rerun redoes the evaluation (and diagnosis) only, also of stages made before the two were kept apart."""

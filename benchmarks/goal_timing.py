@@ -4,8 +4,8 @@ A hindsight goal drawn inside a contact run shows the object caught mid-motion w
 labels still push on (a block halfway up a lift whose waypoint is still above it). This counts, on a
 segmented play, how many of each sampler's goals do that: PLATO's interaction windows (per primitive
 of the interaction) and Play-LMP's / Play-GCBC's fixed-H windows (per primitive of the goal frame),
-and how far before the contact's end they fall. ``--policy.goal_after_contact=true`` moves them to
-the contact's end (docs/notes.md, "Goals caught mid-contact").
+and how far before the contact's end they fall. ``--policy.mid_contact_goal=contact_end`` moves them to
+the contact's end, ``stage_end`` to its last label switch (docs/notes.md, "Goals caught mid-contact").
 
     python benchmarks/goal_timing.py --dataset B/data/play_segmented [--horizon 20] [--soft-boundary 10]
 """
@@ -24,8 +24,8 @@ from plato_lerobot.policies.common.sampler import InteractionSampler, PlayFrames
 
 def mid_contact(frames: PlayFrames, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per goal frame: is it inside a contact run, and how many frames before the run's end it lies
-    (the move ``goal_after_contact`` makes; a goal in a contact that ends the episode stays put)."""
-    moved_to = frames.goals_after_contact()[goal]
+    (the move ``mid_contact_goal=contact_end`` makes; a goal in a contact that ends the episode stays put)."""
+    moved_to = frames.goal_frames("contact_end")[goal]
     return moved_to != goal, moved_to - goal
 
 

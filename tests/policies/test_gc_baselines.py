@@ -189,15 +189,15 @@ def test_hindsight_goals_are_future_object_states_of_the_same_episode(play):
         np.testing.assert_allclose(drawn[t], (objects[g] - mean) / (std + 1e-8), rtol=1e-4, atol=1e-4)
 
 
-def test_hindsight_goals_after_contact_are_the_states_the_contacts_leave(play):
-    """``goal_after_contact``: a goal drawn inside a contact run is the object state of the first frame after it."""
+def test_hindsight_goals_at_contact_end_are_the_states_the_contacts_leave(play):
+    """``mid_contact_goal=contact_end``: a goal drawn inside a contact run is the object state of the first frame after it."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     meta = metadata(play)
     plain = HindsightGoals(play["segmented"], make_config("gc_act", hindsight_horizon=6), meta.stats)
     moved = HindsightGoals(
-        play["segmented"], make_config("gc_act", hindsight_horizon=6, goal_after_contact=True), meta.stats
+        play["segmented"], make_config("gc_act", hindsight_horizon=6, mid_contact_goal="contact_end"), meta.stats
     )
     columns = ["index", "episode_index", INTERACTION_START, INTERACTION_END]
     table = pa.concat_tables(

@@ -179,33 +179,62 @@ def test_a_draw_that_a_few_short_episodes_dominate_is_warned(caplog):
     assert "1 of 21 episodes (0.0 % of the windows; 9-9 frames long) get 91 % of the draws" in caplog.text
 
 
-def test_goals_inside_a_contact_move_to_its_end_and_no_other_frame_moves():
+def test_contact_end_moves_goals_inside_a_contact_to_its_end_and_no_other_frame():
     """Written from the rule: frames cs .. ce - 1 of an interaction stand for ce (L - 1 if the contact ends the episode)."""
     frames, interactions = synthetic_frames()
     expected = np.arange(int(frames.offsets[-1]))
     for base, length, _, cs, ce, _ in interactions:
         expected[base + cs : base + ce] = base + min(ce, length - 1)
-    mapped = frames.goals_after_contact()
+    mapped = frames.goal_frames("contact_end")
     assert (mapped == expected).all()
     assert (mapped != np.arange(len(mapped))).sum() > 10  # the synthetic contacts hold frames that move
+    assert (frames.goal_frames("as_drawn") == np.arange(len(mapped))).all()
 
 
+def labelled_frames() -> tuple[PlayFrames, list]:
+    """The synthetic play with waypoint labels that switch every 3 frames (a stage each), so that
+    most contacts hold label switches and some do not."""
+    frames, interactions = synthetic_frames()
+    frames.action[:, 0] = np.arange(len(frames.action)) // 3
+    return frames, interactions
+
+
+def test_stage_end_moves_goals_inside_a_contact_to_its_last_label_switch():
+    """Written from the rule, frame by frame: the run's last in-contact switch f; frames cs .. f - 1 stand for f."""
+    frames, interactions = labelled_frames()
+    action = frames.action[:, 0]
+    expected = np.arange(int(frames.offsets[-1]))
+    for base, _, _, cs, ce, _ in interactions:
+        switches = [f for f in range(cs, ce) if f == 0 or action[base + f] != action[base + f - 1]]
+        if switches:
+            expected[base + cs : base + switches[-1]] = base + switches[-1]
+    mapped = frames.goal_frames("stage_end")
+    assert (mapped == expected).all()
+    assert (mapped != np.arange(len(mapped))).sum() > 10
+    assert (mapped <= frames.goal_frames("contact_end")).all()  # never past the contact's end
+
+
+@pytest.mark.parametrize("rule", ["contact_end", "stage_end"])
 @pytest.mark.parametrize("goal_mode", ["paper", "released_code"])
-def test_goal_after_contact_changes_the_goals_only(goal_mode):
+def test_mid_contact_goal_changes_the_goals_only(goal_mode, rule):
     """Same draws, the same windows; each goal (both of PLATO's and the windows') is the mapped released one."""
-    frames, _ = synthetic_frames()
-    mapped = frames.goals_after_contact()
+    frames, _ = labelled_frames()
+    mapped = frames.goal_frames(rule)
     plain = InteractionSampler(frames, H, S, S, goal_mode).sample(np.random.default_rng(6), 5000)
-    moved = InteractionSampler(frames, H, S, S, goal_mode, goal_after_contact=True).sample(
-        np.random.default_rng(6), 5000
-    )
+    moved = InteractionSampler(frames, H, S, S, goal_mode, mid_contact_goal=rule).sample(np.random.default_rng(6), 5000)
     assert (moved.window == plain.window).all() and (moved.pre_window == plain.pre_window).all()
     assert (moved.goal == mapped[plain.goal]).all() and (moved.pre_goal == mapped[plain.pre_goal]).all()
     assert (moved.goal != plain.goal).any()
     plain = WindowSampler(frames, H, "uniform").sample(np.random.default_rng(7), 5000)
-    moved = WindowSampler(frames, H, "uniform", goal_after_contact=True).sample(np.random.default_rng(7), 5000)
+    moved = WindowSampler(frames, H, "uniform", mid_contact_goal=rule).sample(np.random.default_rng(7), 5000)
     assert (moved.window == plain.window).all() and (moved.goal == mapped[plain.goal]).all()
     assert (moved.goal != plain.goal).any()
+
+
+def test_an_unknown_mid_contact_goal_names_the_choices():
+    frames, _ = synthetic_frames()
+    with pytest.raises(ValueError, match="as_drawn.*contact_end.*stage_end"):
+        frames.goal_frames("halfway")
 
 
 def test_an_off_by_one_sampler_is_caught():

@@ -18,7 +18,7 @@ from torch import Tensor
 
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.config import PlayConfig
-from plato_lerobot.policies.common.sampler import PlayFrames
+from plato_lerobot.policies.common.sampler import PlayFrames, action_changepoints
 
 CHANGEPOINT = "changepoint"  # in-memory only: see Windows
 
@@ -87,13 +87,6 @@ class NormalisedFrames:
 def clip_inputs(normalised: Tensor, bound: float) -> Tensor:
     """``normalised`` clamped to +-``bound`` std (``input_clip``; 0: unchanged)."""
     return normalised.clamp(-bound, bound) if bound > 0 else normalised
-
-
-def action_changepoints(action: np.ndarray, offsets: np.ndarray, tolerance: float = 1e-3) -> np.ndarray:
-    """(N,) True where a frame's action differs from the previous frame's, or an episode starts."""
-    changed = np.r_[True, np.any(np.abs(np.diff(action, axis=0)) > tolerance, axis=1)]
-    changed[offsets[:-1]] = True
-    return changed
 
 
 def check_shapes(frames: PlayFrames, config: PlayConfig) -> None:

@@ -19,6 +19,7 @@ REQUIRED_INPUTS = (OBS_STATE, OBS_ENV_STATE, OBS_GOAL)
 WINDOW_SAMPLING_MODES = ("released_code", "uniform")
 GOAL_STATISTICS = ("object_state", "goal")  # PlayConfig.goal_statistics
 GOAL_MODES = ("paper", "released_code")
+MID_CONTACT_GOALS = ("as_drawn", "contact_end", "stage_end")  # PlayConfig / GoalConditioning.mid_contact_goal
 # The PlayConfig fields that change only how a trained policy acts, not what it learns: an evaluation
 # may set them on any checkpoint (benchmarks/ablation.py --test-time).
 TEST_TIME_FIELDS = ("replan_horizon", "flush_horizon")
@@ -75,11 +76,13 @@ class PlayConfig(PreTrainedConfig):
             the scene are the changepoints (keyframe weighting, Wen et al., ICML 2021). 1 is the
             released code's plain mean; the default 30 and its ablation are in docs/notes.md ("The
             copycat problem").
-        goal_after_contact: a hindsight goal that falls inside a contact run is moved to the first frame
-            after the run (every sampler: PLATO's two windows, Play-LMP's and Play-GCBC's windows). False
-            (default) is the released rule, the window's own last frame, which puts 25-50 % of PLATO's
-            Block2D goals mid-contact, a median 4-8 frames before the contact ends; there the object is
-            caught mid-motion while the labels still push on (docs/notes.md, "Goals caught mid-contact").
+        mid_contact_goal: where a hindsight goal that falls inside a contact run goes (every sampler:
+            PLATO's two windows, Play-LMP's and Play-GCBC's windows; :func:`.sampler.mid_contact_goals`).
+            ``as_drawn`` (default) is the released rule, the window's own last frame, which puts 28-52 %
+            of PLATO's Block2D goals mid-contact, a median 4-8 frames before the contact ends, where the
+            object is caught mid-motion while the labels still push on; ``contact_end`` moves it to the
+            first frame after the run; ``stage_end`` to the run's last label switch (where the
+            primitive's release or retreat starts). docs/notes.md, "Goals caught mid-contact".
         goal_statistics: whose statistics normalise the goal. ``object_state`` (default, as the
             released code): ``observation.environment_state``'s, since a goal is an object state;
             ``goal``: ``observation.goal``'s own, i.e. those of the post-interaction states
@@ -137,7 +140,7 @@ class PlayConfig(PreTrainedConfig):
     masked_policy_inputs: list[str] = field(default_factory=list)
     masked_input_dropout: float = 0.0
     changepoint_weight: float = 30.0
-    goal_after_contact: bool = False
+    mid_contact_goal: str = "as_drawn"
     goal_statistics: str = "object_state"
     windows_per_frame: int = 1
     state_noise_std: float = 0.0
@@ -175,6 +178,8 @@ class PlayConfig(PreTrainedConfig):
             raise ValueError(f"masked_input_dropout must be in [0, 1), got {self.masked_input_dropout}.")
         if self.goal_statistics not in GOAL_STATISTICS:
             raise ValueError(f"goal_statistics must be one of {GOAL_STATISTICS}, got {self.goal_statistics!r}.")
+        if self.mid_contact_goal not in MID_CONTACT_GOALS:
+            raise ValueError(f"mid_contact_goal must be one of {MID_CONTACT_GOALS}, got {self.mid_contact_goal!r}.")
         if self.window_sampling not in WINDOW_SAMPLING_MODES:
             raise ValueError(f"window_sampling must be one of {WINDOW_SAMPLING_MODES}, got {self.window_sampling!r}.")
         check_noise_options(self.state_noise_std, self.state_noise_keys)

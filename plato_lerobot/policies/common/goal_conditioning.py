@@ -57,7 +57,7 @@ from plato_lerobot.features import ACTION, INTERACTION_END, INTERACTION_START, O
 from plato_lerobot.policies.common.chunks import MemoryChunks
 from plato_lerobot.policies.common.noise import gaussian
 from plato_lerobot.policies.common.processing import normalising_stats
-from plato_lerobot.policies.common.sampler import goals_after_contact
+from plato_lerobot.policies.common.sampler import mid_contact_goals
 
 GC_DIVERGED_FIX = (
     "If the data are finite (the goal sampler checks them), the run diverged: lower --policy.optimizer_lr."
@@ -111,14 +111,15 @@ class HindsightGoals:
     def __init__(self, root: Path | str, config, stats: dict):
         from plato_lerobot.datasets.frames import read_columns
 
-        ranges = [INTERACTION_START, INTERACTION_END] if config.goal_after_contact else []
+        moves = config.mid_contact_goal != "as_drawn"
+        ranges = [INTERACTION_START, INTERACTION_END] if moves else []
         columns, offsets = read_columns(root, ["episode_index", OBS_STATE, OBS_ENV_STATE, ACTION, *ranges])
         episode = columns.pop("episode_index")
         self.last = np.repeat(offsets[1:] - 1, np.diff(offsets)).astype(np.int64)  # each frame's episode end
-        self.goal_frame = None  # the frame a drawn goal stands for: itself, or its contact's end
-        if config.goal_after_contact:
+        self.goal_frame = None  # the frame a drawn goal stands for, where mid_contact_goal moves it
+        if moves:
             start, end = (columns.pop(key).astype(np.int64).reshape(-1) for key in ranges)
-            self.goal_frame = goals_after_contact(offsets, start, end)
+            self.goal_frame = mid_contact_goals(offsets, start, end, columns[ACTION], config.mid_contact_goal)
         if problem := non_finite_message(root, columns, episode):
             raise NonFiniteDataError(problem)  # LeRobot's loader would hand these frames to the model as they are
         objects = columns[OBS_ENV_STATE].astype(np.float32)
@@ -131,7 +132,7 @@ class HindsightGoals:
 
     def draw(self, anchors: np.ndarray, rng: np.random.Generator) -> Tensor:
         """(B, g) normalised goals: frame min(t + k, episode end), k uniform in [1, H - 1] (moved to the end
-        of its contact under ``goal_after_contact``)."""
+        where ``mid_contact_goal`` moves it)."""
         ahead = rng.integers(1, self.horizon, size=len(anchors))
         frame = np.minimum(anchors + ahead, self.last[anchors])
         if self.goal_frame is not None:

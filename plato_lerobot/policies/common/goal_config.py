@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from lerobot.configs import FeatureType, PolicyFeature
 
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
-from plato_lerobot.policies.common.config import GOAL_STATISTICS
+from plato_lerobot.policies.common.config import GOAL_STATISTICS, MID_CONTACT_GOALS
 from plato_lerobot.policies.common.noise import DEFAULT_NOISE_KEYS, check_noise_options
 
 GOAL_SOURCES = ("hindsight", "dataset")
@@ -30,9 +30,9 @@ class GoalConditioning:
             name (docs/training.md, "Goal statistics").
         hindsight_horizon: H of the hindsight rule: the goal is k steps ahead, k uniform in [1, H - 1],
             clipped to the episode's last frame. 20 = Play-GCBC's Block2D window.
-        goal_after_contact: a hindsight goal inside a contact run is moved to the first frame after
-            the run, as the play methods' field of the same name (docs/notes.md, "Goals caught
-            mid-contact"). False (default): the frame as drawn.
+        mid_contact_goal: where a hindsight goal inside a contact run goes, as the play methods'
+            field of the same name (``as_drawn``, the default, ``contact_end`` or ``stage_end``;
+            docs/notes.md, "Goals caught mid-contact").
         state_noise_std: std of Gaussian noise added to the normalised ``state_noise_keys`` of each
             training batch (:mod:`plato_lerobot.policies.common.noise`); 0 disables it.
         state_noise_keys: which inputs get the noise: any of ``observation.state``,
@@ -56,7 +56,7 @@ class GoalConditioning:
     goal_source: str = "hindsight"
     goal_statistics: str = "object_state"
     hindsight_horizon: int = 20
-    goal_after_contact: bool = False
+    mid_contact_goal: str = "as_drawn"
     state_noise_std: float = 0.0
     state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
     chunks_from_memory: bool = True
@@ -69,6 +69,8 @@ class GoalConditioning:
             raise ValueError(f"goal_source must be one of {GOAL_SOURCES}, got {self.goal_source!r}.")
         if self.goal_statistics not in GOAL_STATISTICS:
             raise ValueError(f"goal_statistics must be one of {GOAL_STATISTICS}, got {self.goal_statistics!r}.")
+        if self.mid_contact_goal not in MID_CONTACT_GOALS:
+            raise ValueError(f"mid_contact_goal must be one of {MID_CONTACT_GOALS}, got {self.mid_contact_goal!r}.")
         if self.hindsight_horizon < 2:
             raise ValueError(
                 f"hindsight_horizon must be >= 2 (a goal at least 1 step ahead), got {self.hindsight_horizon}."

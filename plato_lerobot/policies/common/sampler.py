@@ -35,7 +35,7 @@ from plato_lerobot.features import (
     PRE_START,
     SEGMENTATION_COLUMNS,
 )
-from plato_lerobot.policies.common.config import GOAL_MODES
+from plato_lerobot.policies.common.config import GOAL_MODES, MID_CONTACT_GOALS
 
 FRAME_COLUMNS = ("index", "episode_index", OBS_STATE, OBS_ENV_STATE, ACTION)
 RANGE_COLUMNS = (INTERACTION_INDEX, PRE_START, INTERACTION_START, INTERACTION_END, GOAL_END)
@@ -64,9 +64,10 @@ class PlayFrames:
     def episode_lengths(self) -> np.ndarray:
         return np.diff(self.offsets)
 
-    def goals_after_contact(self) -> np.ndarray:
-        """Every frame's goal frame under ``goal_after_contact`` (:func:`goals_after_contact`)."""
-        return goals_after_contact(self.offsets, self.ranges[INTERACTION_START], self.ranges[INTERACTION_END])
+    def goal_frames(self, rule: str) -> np.ndarray:
+        """Every frame's goal frame under a ``mid_contact_goal`` rule (:func:`mid_contact_goals`)."""
+        start, end = self.ranges[INTERACTION_START], self.ranges[INTERACTION_END]
+        return mid_contact_goals(self.offsets, start, end, self.action, rule)
 
     @classmethod
     def from_root(cls, root: Path | str, features: dict, repo_id: str = "") -> PlayFrames:
@@ -231,13 +232,13 @@ class InteractionSampler:
         soft_boundary: int,
         init_soft_boundary: int,
         goal_mode: str,
-        goal_after_contact: bool = False,
+        mid_contact_goal: str = "as_drawn",
     ):
         if goal_mode not in GOAL_MODES:
             raise ValueError(f"goal_mode must be one of {GOAL_MODES}, got {goal_mode!r}.")
         self.horizon, self.soft_boundary, self.init_soft_boundary = horizon, soft_boundary, init_soft_boundary
         self.goal_mode = goal_mode
-        self.goal_frame = frames.goals_after_contact() if goal_after_contact else None
+        self.goal_frame = None if mid_contact_goal == "as_drawn" else frames.goal_frames(mid_contact_goal)
         table = interaction_table(frames)
         if not len(table["episode"]):
             raise ValueError("the segmented dataset has no interactions: nothing to train PLATO on.")
@@ -318,11 +319,11 @@ class WindowSampler:
     released weighting). ``released_code``: episode drawn with probability proportional to 1 / n
     (the code's inverse weighting), so short episodes are over-sampled; ``uniform``: proportional
     to n, i.e. every window equally likely. The goal is the window's last frame (hindsight relabelling),
-    or with ``goal_after_contact`` the end of the contact that frame is in (:func:`goals_after_contact`).
+    or the frame a ``mid_contact_goal`` rule moves it to (:func:`mid_contact_goals`).
     """
 
-    def __init__(self, frames: PlayFrames, horizon: int, mode: str, goal_after_contact: bool = False):
-        self.goal_frame = frames.goals_after_contact() if goal_after_contact else None
+    def __init__(self, frames: PlayFrames, horizon: int, mode: str, mid_contact_goal: str = "as_drawn"):
+        self.goal_frame = None if mid_contact_goal == "as_drawn" else frames.goal_frames(mid_contact_goal)
         lengths = frames.episode_lengths
         self.horizon, self.offsets, self.lengths = horizon, frames.offsets, lengths
         self.n_starts = np.maximum(lengths - horizon, 0)
@@ -345,24 +346,50 @@ class WindowSampler:
         return WindowDraw(window, goal)
 
 
-def goals_after_contact(offsets: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """Global frame -> the frame a goal drawn there stands for under ``goal_after_contact``.
+def mid_contact_goals(
+    offsets: np.ndarray, start: np.ndarray, end: np.ndarray, action: np.ndarray, rule: str
+) -> np.ndarray:
+    """Global frame -> the frame a goal drawn there stands for under ``rule`` (``mid_contact_goal``).
 
     ``offsets`` are the episode boundaries, ``start`` / ``end`` every frame's ``interaction_start`` /
-    ``interaction_end`` (episode-relative, -1 outside an interaction). A frame inside a contact run
-    (``start <= frame < end``) maps to the first frame after the run, the episode's last frame where
-    the run reaches it; every other frame maps to itself. Why: a hindsight goal drawn mid-contact
-    shows the object caught mid-motion while the window's labels still push on (a block halfway up
-    a lift whose waypoint is still above it), which teaches a policy to carry on past a goal it has
-    reached; the evaluation's goals are the state an interaction leaves behind (docs/notes.md,
-    "Goals caught mid-contact").
+    ``interaction_end`` (episode-relative, -1 outside an interaction), ``action`` the waypoint labels.
+    Only frames inside a contact run (``start <= frame < end``) move:
+
+    * ``contact_end``: to the first frame after the run (the episode's last frame where the run
+      reaches it);
+    * ``stage_end``: to the run's last changepoint (the frame where the label last switches while in
+      contact: a primitive's retreat or release starts there, so it is the state the primitive's
+      work leaves, as the evaluation's goals are made) when the frame lies before it; frames from
+      that changepoint on, and runs without one, stay;
+    * ``as_drawn``: nowhere (the released rule).
+
+    Why: a goal drawn mid-contact shows the object caught mid-motion while the window's labels still
+    push on, which teaches a policy to carry on past a goal it has reached (docs/notes.md, "Goals
+    caught mid-contact").
     """
+    if rule not in MID_CONTACT_GOALS:
+        raise ValueError(f"mid_contact_goal must be one of {MID_CONTACT_GOALS}, got {rule!r}.")
     lengths = np.diff(offsets)
     episode = np.repeat(np.arange(len(lengths)), lengths)
     base = offsets[episode]
     frame = np.arange(int(offsets[-1]))
     inside = (start >= 0) & (start <= frame - base) & (frame - base < end)
-    return np.where(inside, base + np.minimum(end, lengths[episode] - 1), frame)
+    if rule == "as_drawn":
+        return frame
+    if rule == "contact_end":
+        return np.where(inside, base + np.minimum(end, lengths[episode] - 1), frame)
+    latest_change = np.maximum.accumulate(np.where(action_changepoints(action, offsets), frame, 0))
+    run_last = np.where(inside, base + end - 1, frame)  # the run's last frame, for frames inside one
+    stage_end = latest_change[run_last]
+    moves = inside & (stage_end > frame) & (stage_end >= base + start)
+    return np.where(moves, stage_end, frame)
+
+
+def action_changepoints(action: np.ndarray, offsets: np.ndarray, tolerance: float = 1e-3) -> np.ndarray:
+    """(N,) True where a frame's action differs from the previous frame's, or an episode starts."""
+    changed = np.r_[True, np.any(np.abs(np.diff(action, axis=0)) > tolerance, axis=1)]
+    changed[offsets[:-1]] = True
+    return changed
 
 
 class ShortEpisodesError(ValueError):

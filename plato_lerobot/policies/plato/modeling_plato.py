@@ -32,7 +32,7 @@ class PlatoPolicy(WorldLayoutCheck, PlayPolicy):
     def make_sampler(self, frames: PlayFrames) -> InteractionSampler:
         c = self.config
         return InteractionSampler(
-            frames, c.horizon, c.soft_boundary, c.init_soft_boundary, c.goal_mode, c.goal_after_contact
+            frames, c.horizon, c.soft_boundary, c.init_soft_boundary, c.goal_mode, c.mid_contact_goal
         )
 
     def draw(self, rng: np.random.Generator, batch_size: int) -> TrainingSample:

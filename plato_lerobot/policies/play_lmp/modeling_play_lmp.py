@@ -17,7 +17,7 @@ class PlayLMPPolicy(WorldLayoutCheck, PlayPolicy):
         super().__init__(config, dataset_stats=dataset_stats, dataset_meta=dataset_meta, **kwargs)
 
     def make_sampler(self, frames: PlayFrames) -> WindowSampler:
-        return WindowSampler(frames, self.config.horizon, self.config.window_sampling, self.config.goal_after_contact)
+        return WindowSampler(frames, self.config.horizon, self.config.window_sampling, self.config.mid_contact_goal)
 
     def draw(self, rng: np.random.Generator, batch_size: int) -> TrainingSample:
         d = self.sampler.sample(rng, batch_size)

@@ -116,12 +116,13 @@ class HindsightGoals:
         columns, offsets = read_columns(root, ["episode_index", OBS_STATE, OBS_ENV_STATE, ACTION, *ranges])
         episode = columns.pop("episode_index")
         self.last = np.repeat(offsets[1:] - 1, np.diff(offsets)).astype(np.int64)  # each frame's episode end
-        self.goal_frame = None  # the frame a drawn goal stands for, where mid_contact_goal moves it
-        if moves:
-            start, end = (columns.pop(key).astype(np.int64).reshape(-1) for key in ranges)
-            self.goal_frame = mid_contact_goals(offsets, start, end, columns[ACTION], config.mid_contact_goal)
+        bounds = {key: columns.pop(key).astype(np.int64).reshape(-1) for key in ranges}  # index columns, not data
         if problem := non_finite_message(root, columns, episode):
             raise NonFiniteDataError(problem)  # LeRobot's loader would hand these frames to the model as they are
+        self.goal_frame = None  # the frame a drawn goal stands for, where mid_contact_goal moves it
+        if moves:
+            start, end = bounds[INTERACTION_START], bounds[INTERACTION_END]
+            self.goal_frame = mid_contact_goals(offsets, start, end, columns[ACTION], config.mid_contact_goal)
         objects = columns[OBS_ENV_STATE].astype(np.float32)
         step = NormalizerProcessorStep(
             features={OBS_GOAL: config.input_features[OBS_GOAL]}, norm_map=config.normalization_mapping, stats=stats
@@ -131,8 +132,8 @@ class HindsightGoals:
         self.horizon = config.hindsight_horizon
 
     def draw(self, anchors: np.ndarray, rng: np.random.Generator) -> Tensor:
-        """(B, g) normalised goals: frame min(t + k, episode end), k uniform in [1, H - 1] (moved to the end
-        where ``mid_contact_goal`` moves it)."""
+        """(B, g) normalised goals: frame min(t + k, episode end), k uniform in [1, H - 1], then moved where
+        ``mid_contact_goal`` says."""
         ahead = rng.integers(1, self.horizon, size=len(anchors))
         frame = np.minimum(anchors + ahead, self.last[anchors])
         if self.goal_frame is not None:

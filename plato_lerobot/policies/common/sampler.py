@@ -369,13 +369,13 @@ def mid_contact_goals(
     """
     if rule not in MID_CONTACT_GOALS:
         raise ValueError(f"mid_contact_goal must be one of {MID_CONTACT_GOALS}, got {rule!r}.")
+    frame = np.arange(int(offsets[-1]))
+    if rule == "as_drawn":
+        return frame
     lengths = np.diff(offsets)
     episode = np.repeat(np.arange(len(lengths)), lengths)
     base = offsets[episode]
-    frame = np.arange(int(offsets[-1]))
     inside = (start >= 0) & (start <= frame - base) & (frame - base < end)
-    if rule == "as_drawn":
-        return frame
     if rule == "contact_end":
         return np.where(inside, base + np.minimum(end, lengths[episode] - 1), frame)
     latest_change = np.maximum.accumulate(np.where(action_changepoints(action, offsets), frame, 0))

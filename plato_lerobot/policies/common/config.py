@@ -82,7 +82,8 @@ class PlayConfig(PreTrainedConfig):
             of PLATO's Block2D goals mid-contact, a median 4-8 frames before the contact ends, where the
             object is caught mid-motion while the labels still push on; ``contact_end`` moves it to the
             first frame after the run; ``stage_end`` to the run's last label switch (where the
-            primitive's release or retreat starts). docs/notes.md, "Goals caught mid-contact".
+            primitive's release or retreat starts), which every Block2D config sets (PLATO 71.4 ->
+            78.8 % over three seeds). docs/notes.md, "Goals caught mid-contact".
         goal_statistics: whose statistics normalise the goal. ``object_state`` (default, as the
             released code): ``observation.environment_state``'s, since a goal is an object state;
             ``goal``: ``observation.goal``'s own, i.e. those of the post-interaction states

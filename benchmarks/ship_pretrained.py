@@ -17,6 +17,7 @@ import shutil
 from pathlib import Path
 from types import SimpleNamespace
 
+from huggingface_hub import constants
 from lerobot.datasets import LeRobotDatasetMetadata
 from lerobot.policies.factory import get_policy_class
 
@@ -85,6 +86,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, required=True, help="e.g. pretrained/block2d/plato")
     args = parser.parse_args(argv)
+    constants.HF_HUB_OFFLINE = True  # a local copy asks nothing of the Hub (a push validates the card)
     out = ship(args.folder, args.method, args.seed, args.out)
     size = sum(path.stat().st_size for path in out.iterdir())
     print(f"{out}: {len(list(out.iterdir()))} files, {size / 1e6:.1f} MB")

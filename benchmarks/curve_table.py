@@ -23,6 +23,8 @@ import glob
 import json
 from pathlib import Path
 
+from lerobot.configs.policies import PreTrainedConfig
+
 from plato_lerobot.benchmark.presets import task_title
 from plato_lerobot.benchmark.results import fmt, mean_se
 from plato_lerobot.scripts.plato_benchmark import world_tasks
@@ -55,6 +57,18 @@ def curve_point(folder: Path, step: int | None) -> tuple[dict, dict]:
     return {"method": method, **run["args"], "policy_flags": run["policy_flags"][method]}, chosen
 
 
+def effective_policy_fields(method: str, flags: list[str]) -> dict[str, str]:
+    """The policy fields a run's ``--policy.*`` flags really set, as lerobot-train reads them.
+
+    The last of repeated flags wins (argparse), and a flag that sets a field to its default sets
+    nothing, so a run that names a default explicitly (a config that later changed its default,
+    overridden back) is the same recipe as one that never named it.
+    """
+    defaults = PreTrainedConfig.get_choice_class(method)()
+    fields = dict(flag.removeprefix("--policy.").partition("=")[::2] for flag in flags)
+    return {key: value for key, value in fields.items() if str(getattr(defaults, key, None)).lower() != value.lower()}
+
+
 def curve_row(label: str, pattern: str, step: int | None, tasks: list[str]) -> dict:
     """One row from the runs GLOB matches: one seed each, one method, one budget."""
     folders = sorted(Path(p) for p in glob.glob(pattern))
@@ -65,9 +79,12 @@ def curve_row(label: str, pattern: str, step: int | None, tasks: list[str]) -> d
     seeds = [int(s["seed"]) for s in settings]
     if len(set(seeds)) != len(seeds):
         raise SystemExit(f"--row {label}: the runs repeat a seed ({seeds}); one run per seed")
-    for key in ("method", "world", "batch_size", "policy_flags", "steps", "episodes"):
+    for key in ("method", "world", "batch_size", "steps", "episodes"):
         if len({json.dumps(s[key]) for s in settings}) != 1:
             raise SystemExit(f"--row {label}: the runs differ in {key}; a row is one recipe over seeds")
+    recipes = [effective_policy_fields(s["method"], s["policy_flags"]) for s in settings]
+    if any(recipe != recipes[0] for recipe in recipes):
+        raise SystemExit(f"--row {label}: the runs differ in their policy settings {recipes}; a row is one recipe")
     points = [p for _, p in runs]
     per_task = {task: mean_se([p["tasks"][task] for p in points]) for task in tasks}
     average = mean_se([sum(p["tasks"][t] for t in tasks) / len(tasks) for p in points])
@@ -83,7 +100,7 @@ def curve_row(label: str, pattern: str, step: int | None, tasks: list[str]) -> d
         "windows_per_frame": points[0]["samples"] // (points[0]["step"] * batch),
         "samples": points[0]["samples"],
         "trained_steps": int(first["steps"]),  # a checkpoint before the end saw a schedule still running
-        "policy_flags": first["policy_flags"],
+        "policy_flags": [f"--policy.{key}={value}" for key, value in recipes[0].items()],  # beyond the defaults
         "episodes_per_task": int(first["episodes"]),
         "tasks": {
             t: {"mean": m, "se": se, "per_seed": [p["tasks"][t] for p in points]} for t, (m, se) in per_task.items()

@@ -269,6 +269,39 @@ def test_learning_curve_counts_a_lerobot_policys_samples_and_keeps_finished_poin
     assert "the runs repeat a seed ([0, 0])" in refused
 
 
+def write_curve(folder: Path, seed: int, flags: list[str]) -> None:
+    """A finished learning_curve.py run of gc_diffusion (one checkpoint) as that script writes it."""
+    tasks = dict.fromkeys(("push_left", "push_right", "pull_left", "pull_right", "lift", "tip", "side_rotate"), 0.5)
+    args = {"world": "block2d", "batch_size": "64", "steps": "6", "episodes": "2", "seed": str(seed)}
+    point = {"step": 6, "samples": 384, "success": 50.0, "l1": None, "tasks": tasks}
+    folder.mkdir()
+    (folder / "learning_curve.json").write_text(
+        json.dumps({"args": args, "policy_flags": {"gc_diffusion": flags}, "curves": {"gc_diffusion": [point]}})
+    )
+
+
+def test_curve_table_compares_the_settings_a_run_really_trained_with(tmp_path):
+    """A default named explicitly, or a flag overridden back, is the same recipe; another value is not."""
+    write_curve(tmp_path / "run_seed0", 0, ["--policy.down_dims=[64,128,256]", "--policy.n_action_steps=8"])
+    write_curve(
+        tmp_path / "run_seed1",
+        1,
+        [
+            "--policy.mid_contact_goal=stage_end",
+            "--policy.down_dims=[64,128,256]",
+            "--policy.mid_contact_goal=as_drawn",
+        ],
+    )
+    table = tmp_path / "table.json"
+    command = [sys.executable, str(REPO / "benchmarks" / "curve_table.py"), "--row", f"D={tmp_path}/run_seed*"]
+    run(command + ["--out", str(table)])
+    (row,) = json.loads(table.read_text())["rows"]
+    assert row["policy_flags"] == ["--policy.down_dims=[64,128,256]"] and row["average"]["per_seed"] == [0.5, 0.5]
+    write_curve(tmp_path / "run_seed2", 2, ["--policy.down_dims=[64,128,256]", "--policy.mid_contact_goal=stage_end"])
+    refused = run(command + ["--out", str(table)], ok=False)
+    assert "the runs differ in their policy settings" in refused and "'mid_contact_goal': 'stage_end'" in refused
+
+
 def test_the_example_loads_the_shipped_plato_with_no_arguments(tmp_path):
     """A fresh clone's `python examples/pretrained_plato.py` rolls out the PLATO in pretrained/block2d/plato."""
     env = {key: value for key, value in os.environ.items() if key != "PLATO_CHECKPOINT"}

@@ -45,8 +45,8 @@ def do_nothing(env, seed: int) -> dict:
     return {**row, "idle_success": success}
 
 
-def measure(world_name: str, task: str, seeds: list[int], out: Path) -> None:
-    """One task's seeds, each row appended to ``out`` as soon as it is measured."""
+def measure(world_name: str, task: str, seeds: list[int], out: Path, episode=do_nothing) -> None:
+    """One task's seeds, ``episode(env, seed)`` each, every row appended to ``out`` as soon as it is measured."""
     env = gym.make(world(world_name).gym_id, task=task, render_mode=None)
     with out.open("a") as handle:
         for seed in tqdm(seeds, desc=f"{world_name} {task}", leave=False):
@@ -55,7 +55,7 @@ def measure(world_name: str, task: str, seeds: list[int], out: Path) -> None:
                 "world": world_name,
                 "task": task,
                 "seed": seed,
-                **do_nothing(env, seed),
+                **episode(env, seed),
                 "seconds": round(time.perf_counter() - started, 3),
             }
             handle.write(json.dumps(row) + "\n")
@@ -72,31 +72,38 @@ def gather(out: Path) -> set[tuple[str, str, int]]:
     return {(r["world"], r["task"], r["seed"]) for r in map(json.loads, out.read_text().splitlines()) if r}
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def sweep_arguments(description: str, seeds: int) -> argparse.ArgumentParser:
+    """The command line of a sweep over a world's tasks and evaluation seeds (this script's and its kin's)."""
+    parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--world", required=True, choices=sorted(WORLDS))
-    parser.add_argument("--seeds", type=int, default=1000, help="seeds per task")
+    parser.add_argument("--seeds", type=int, default=seeds, help="seeds per task")
     parser.add_argument("--first-seed", type=int, default=FIRST_EVAL_SEED)
     parser.add_argument("--tasks", nargs="+", help="default: all of the world's tasks")
     parser.add_argument("--jobs", type=int, default=1, help="tasks measured in parallel processes")
     parser.add_argument("--out", type=Path, required=True, help="JSON lines, appended; a rerun skips what is there")
-    args = parser.parse_args(argv)
-    tasks = args.tasks or list(world(args.world).tasks())
-    done = gather(args.out)
-    work = {
-        task: [s for s in range(args.first_seed, args.first_seed + args.seeds) if (args.world, task, s) not in done]
-        for task in tasks
-    }
-    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:  # one part file per task: no interleaved lines
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = sweep_arguments(__doc__, seeds=1000).parse_args(argv)
+    sweep(args.world, args.tasks, range(args.first_seed, args.first_seed + args.seeds), args.jobs, args.out)
+    summarise(args.out)
+
+
+def sweep(world_name: str, tasks: list[str] | None, seeds: range, jobs: int, out: Path, episode=do_nothing) -> None:
+    """``episode`` on every task (default: all of the world's) and seed not yet in ``out``, tasks in parallel."""
+    tasks = tasks or list(world(world_name).tasks())
+    done = gather(out)
+    work = {task: [s for s in seeds if (world_name, task, s) not in done] for task in tasks}
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:  # one part file per task: no interleaved lines
         futures = [
-            pool.submit(measure, args.world, task, seeds, args.out.with_name(f"{args.out.stem}.{task}.part"))
-            for task, seeds in work.items()
-            if seeds
+            pool.submit(measure, world_name, task, todo, out.with_name(f"{out.stem}.{task}.part"), episode)
+            for task, todo in work.items()
+            if todo
         ]
         for future in futures:
             future.result()
-    gather(args.out)
-    summarise(args.out)
+    gather(out)
 
 
 def summarise(*paths: Path) -> None:

@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 import plato_lerobot  # noqa: F401  (registers the gym ids)
 from plato_lerobot import features as F
+from plato_lerobot.scripts.arguments import non_negative, positive
 from plato_lerobot.worlds.registry import WORLDS, world
 
 FIRST_EVAL_SEED = 100_000  # plato-benchmark evaluates training seed k on seeds 100000 + k onwards
@@ -72,20 +73,25 @@ def gather(out: Path) -> set[tuple[str, str, int]]:
     return {(r["world"], r["task"], r["seed"]) for r in map(json.loads, out.read_text().splitlines()) if r}
 
 
-def sweep_arguments(description: str, seeds: int) -> argparse.ArgumentParser:
-    """The command line of a sweep over a world's tasks and evaluation seeds (this script's and its kin's)."""
+def sweep_arguments(description: str, seeds: int, argv: list[str] | None) -> argparse.Namespace:
+    """The command line of a sweep over a world's tasks and evaluation seeds (this script's and its kin's),
+    checked before any process starts: counts above 0, and tasks the world has."""
     parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--world", required=True, choices=sorted(WORLDS))
-    parser.add_argument("--seeds", type=int, default=seeds, help="seeds per task")
-    parser.add_argument("--first-seed", type=int, default=FIRST_EVAL_SEED)
+    parser.add_argument("--seeds", type=positive(int), default=seeds, help="seeds per task")
+    parser.add_argument("--first-seed", type=non_negative(int), default=FIRST_EVAL_SEED)
     parser.add_argument("--tasks", nargs="+", help="default: all of the world's tasks")
-    parser.add_argument("--jobs", type=int, default=1, help="tasks measured in parallel processes")
+    parser.add_argument("--jobs", type=positive(int), default=1, help="tasks measured in parallel processes")
     parser.add_argument("--out", type=Path, required=True, help="JSON lines, appended; a rerun skips what is there")
-    return parser
+    args = parser.parse_args(argv)
+    known = list(world(args.world).tasks())
+    if unknown := [task for task in args.tasks or [] if task not in known]:
+        parser.error(f"--tasks {' '.join(unknown)}: {args.world} has the tasks {' '.join(known)}")
+    return args
 
 
 def main(argv: list[str] | None = None) -> None:
-    args = sweep_arguments(__doc__, seeds=1000).parse_args(argv)
+    args = sweep_arguments(__doc__, 1000, argv)
     sweep(args.world, args.tasks, range(args.first_seed, args.first_seed + args.seeds), args.jobs, args.out)
     summarise(args.out)
 
@@ -106,9 +112,16 @@ def sweep(world_name: str, tasks: list[str] | None, seeds: range, jobs: int, out
     gather(out)
 
 
+def read_rows(paths: list[Path]) -> list[dict]:
+    """The rows of sweep result files (``--summarise``); a missing file is named, with the command that makes it."""
+    if missing := [str(path) for path in paths if not path.is_file()]:
+        raise SystemExit(f"--summarise: no such result file {' '.join(missing)} (a sweep's --out writes it)")
+    return [json.loads(line) for path in paths for line in path.read_text().splitlines() if line]
+
+
 def summarise(*paths: Path) -> None:
     """The per-task markdown table of one or more result files."""
-    rows = [json.loads(line) for path in paths for line in path.read_text().splitlines() if line]
+    rows = read_rows(paths)
     print("| world | task | seeds | do-nothing successes | starts touching | starts moving | s per episode |")
     print("|---|---|---|---|---|---|---|")
     for key in dict.fromkeys((r["world"], r["task"]) for r in rows):

@@ -18,12 +18,11 @@ sweep). ``--jobs`` runs tasks in parallel processes.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
-from do_nothing import sweep, sweep_arguments
+from do_nothing import read_rows, sweep, sweep_arguments
 
 from plato_lerobot import features as F
 from plato_lerobot.benchmark.diagnostics import RobotAxes, contact_speed
@@ -71,7 +70,7 @@ def median_of(rows: list[dict], field: str, success: bool) -> str:
 def summarise(*paths: Path) -> None:
     """Per task: the demonstrator's success with fresh draws (95 % binomial interval), and how the
     successes and the failures met the object (median contact frames, speed over the first contact frames)."""
-    rows = [json.loads(line) for path in paths for line in path.read_text().splitlines() if line]
+    rows = read_rows(paths)
     print(
         "| world | task | seeds | scripted success (fresh draws) | 95 % interval | mean goal-demo length "
         "| contact frames: successes / failures | contact speed: successes / failures |"
@@ -90,7 +89,7 @@ def summarise(*paths: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    args = sweep_arguments(__doc__, seeds=200).parse_args(argv)
+    args = sweep_arguments(__doc__, 200, argv)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     sweep(args.world, args.tasks, seeds, args.jobs, args.out, episode=scripted_redraw)
     summarise(args.out)

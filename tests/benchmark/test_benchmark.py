@@ -497,6 +497,12 @@ def test_scripted_success_redraws_the_tasks_primitive_and_keeps_what_it_measured
     assert all(r["steps"] <= r["goal_demo_length"] + 50 for r in rows)  # lerobot-eval's limit: demo + 50 steps
     assert "| block2d | push_left | 6 |" in run(command)
     assert len(out.read_text().splitlines()) == 6
+    script = [sys.executable, REPO / "benchmarks" / "scripted_success.py"]
+    for bad, reason in ((["--tasks", "lfit"], "block2d has the tasks"), (["--seeds", "0"], "must be above 0")):
+        refused = run([*script, "--world", "block2d", *bad, "--out", tmp_path / "x.jsonl"], ok=False)
+        assert reason in refused and "Traceback" not in refused
+    assert not (tmp_path / "x.jsonl").exists()
+    assert "no such result file" in run([*script, "--summarise", tmp_path / "x.jsonl"], ok=False)
 
 
 def test_test_time_periods_re_evaluate_a_checkpoint_and_never_retrain_it():

@@ -273,6 +273,48 @@ def test_training_goal_and_noise_act_on_their_parts_only(play, policy_type):
     assert torch.isfinite(loss)
 
 
+@pytest.mark.parametrize("policy_type", GC_TYPES)
+def test_masked_policy_inputs_hide_the_ego_velocity_in_training_and_in_the_saved_preprocessor(
+    play, policy_type, tmp_path
+):
+    """``masked_policy_inputs``: the named entries read 0 in the training batch from memory (after the noise) and
+    after the checkpoint's preprocessor, which keeps them hidden when reloaded; everything else is untouched."""
+    meta = metadata(play)
+    config_class = PreTrainedConfig.get_choice_class(policy_type)
+    hidden = ["observation.state.vx", "observation.state.vy"]
+    velocity = [2, 3]  # Block2D's agent_pos: x, y, vx, vy, grab
+
+    def policy(**kwargs):
+        return make_policy(config_class(device="cpu", push_to_hub=False, state_noise_std=0.5, **kwargs), ds_meta=meta)
+
+    masked, plain = policy(masked_policy_inputs=hidden), policy()
+    anchors = {"index": torch.tensor([0, 5, 50, 100])}
+    batch, reference = masked.goal_conditioned_batch(anchors), plain.goal_conditioned_batch(anchors)
+    assert masked.config.robot_names == ["x", "y", "vx", "vy", "grab"]
+    assert torch.all(batch[OBS_STATE][..., velocity] == 0.0)
+    assert torch.all(reference[OBS_STATE][..., velocity] != 0.0)  # the noise and the data put values there
+    keep = [0, 1, 4]
+    assert torch.equal(batch[OBS_STATE][..., keep], reference[OBS_STATE][..., keep])
+    assert torch.equal(batch[OBS_ENV_STATE], reference[OBS_ENV_STATE])
+    assert torch.isfinite(masked.forward({**anchors, **action_batch(policy_type)})[0])
+
+    pre, _ = make_pre_post_processors(masked.config, dataset_stats=meta.stats)
+    pre.save_pretrained(tmp_path)
+    saved = json.loads((tmp_path / "policy_preprocessor.json").read_text())
+    names = [step.get("registry_name") for step in saved["steps"]]
+    assert names[-2:] == ["plato_mask_policy_inputs", "plato_append_goal_to_environment_state"]
+    loaded = PolicyProcessorPipeline.from_pretrained(tmp_path, config_filename="policy_preprocessor.json")
+    plain_pre, _ = make_pre_post_processors(plain.config, dataset_stats=meta.stats)
+    obs = {OBS_STATE: torch.randn(ROBOT) * 50, OBS_ENV_STATE: torch.randn(OBJECTS), OBS_GOAL: torch.randn(OBJECTS)}
+    out, unmasked = loaded(dict(obs)), plain_pre(dict(obs))
+    assert torch.all(out[OBS_STATE][..., velocity] == 0.0) and torch.all(unmasked[OBS_STATE][..., velocity] != 0.0)
+    assert torch.equal(out[OBS_STATE][..., keep], unmasked[OBS_STATE][..., keep])
+    assert torch.equal(out[OBS_ENV_STATE], unmasked[OBS_ENV_STATE])
+
+    with pytest.raises(ValueError, match=r"masked_policy_inputs entry 'observation.state.speed'.*'vx'"):
+        policy(masked_policy_inputs=["observation.state.speed"])
+
+
 def lerobot_loader_batch(policy_type: str, meta, anchors: list[int], **kwargs) -> tuple[dict, object]:
     """Frames ``anchors`` through LeRobot's loader (the model's own delta timestamps) and the policy's
     preprocessor, as lerobot-train feeds them, and a policy trained that way."""
@@ -476,10 +518,17 @@ def lerobot_train(play, out: Path, policy_type: str, steps: int, *extra: str) ->
 
 @pytest.fixture(scope="module")
 def checkpoints(play) -> dict[str, Path]:
-    """gc_act (hindsight goals, with state noise) and gc_diffusion (dataset goals), 2 steps each."""
+    """gc_act (hindsight goals, with state noise, the ego velocity hidden) and gc_diffusion (dataset goals),
+    2 steps each."""
     found = {}
     for policy_type, extra in (
-        ("gc_act", ["--policy.state_noise_std=0.05"]),
+        (
+            "gc_act",
+            [
+                "--policy.state_noise_std=0.05",
+                '--policy.masked_policy_inputs=["observation.state.vx","observation.state.vy"]',
+            ],
+        ),
         ("gc_diffusion", ["--policy.goal_source=dataset"]),
     ):
         out = play["root"] / f"train_{policy_type}"
@@ -494,6 +543,9 @@ def test_lerobot_train_then_lerobot_eval(play, checkpoints, policy_type, tmp_pat
     checkpoint = checkpoints[policy_type]
     config = json.loads((checkpoint / "config.json").read_text())
     assert config["type"] == policy_type and config["input_features"][OBS_ENV_STATE]["shape"] == [OBJECTS]
+    steps = json.loads((checkpoint / "policy_preprocessor.json").read_text())["steps"]
+    masks = [step["config"]["entries"] for step in steps if step.get("registry_name") == "plato_mask_policy_inputs"]
+    assert masks == ([{OBS_STATE: [2, 3]}] if policy_type == "gc_act" else [])  # lerobot-eval runs with it
     run(
         [
             str(BIN / "lerobot-eval"),

@@ -34,6 +34,24 @@ def split_test_time(flags: list[str]) -> tuple[list[str], list[str]]:
     return [f for f in flags if f not in test_time], test_time
 
 
+def input_masks(entries: list[str], names: dict[str, list[str]], dims: dict[str, int]) -> dict[str, list[bool]]:
+    """Per input key, per entry: True where one of ``entries`` (``"<key>.<name>"``) names it.
+
+    ``names`` are the dataset's feature names per key, ``dims`` the widths; the ``masked_policy_inputs``
+    field of the play policies and of ``gc_act`` / ``gc_diffusion`` reads the same way.
+    """
+    masks = {key: [False] * dim for key, dim in dims.items()}
+    for entry in entries:
+        key, _, name = entry.rpartition(".")
+        if key not in names or name not in names[key]:
+            raise ValueError(
+                f"masked_policy_inputs entry {entry!r} is not '<key>.<name>' with key in {list(names)} and a "
+                f"name of the dataset's features: {names}."
+            )
+        masks[key][names[key].index(name)] = True
+    return masks
+
+
 @dataclass
 class PlayConfig(PreTrainedConfig):
     """Fields every play policy has: the window, the recurrent policy, the optimiser, test time.
@@ -228,16 +246,11 @@ class PlayConfig(PreTrainedConfig):
 
     def policy_input_masks(self) -> tuple[list[bool], list[bool]]:
         """Per entry of (robot state, object state): True where ``masked_policy_inputs`` hides it."""
-        known = {OBS_STATE: self.robot_names or [], OBS_ENV_STATE: self.object_names or []}
-        masks = {key: [False] * dim for key, dim in ((OBS_STATE, self.robot_dim), (OBS_ENV_STATE, self.object_dim))}
-        for entry in self.masked_policy_inputs:
-            key, _, name = entry.rpartition(".")
-            if key not in known or name not in known[key]:
-                raise ValueError(
-                    f"masked_policy_inputs entry {entry!r} is not '<key>.<name>' with key in {list(known)} and a "
-                    f"name of the dataset's features: {known}."
-                )
-            masks[key][known[key].index(name)] = True
+        masks = input_masks(
+            self.masked_policy_inputs,
+            {OBS_STATE: self.robot_names or [], OBS_ENV_STATE: self.object_names or []},
+            {OBS_STATE: self.robot_dim, OBS_ENV_STATE: self.object_dim},
+        )
         return masks[OBS_STATE], masks[OBS_ENV_STATE]
 
     @property

@@ -105,6 +105,39 @@ class AppendGoalStep(ObservationProcessorStep):
         return {**features, PipelineFeatureType.OBSERVATION: observation}
 
 
+@ProcessorStepRegistry.register(name="plato_mask_policy_inputs")
+@dataclass
+class MaskInputsStep(ObservationProcessorStep):
+    """Set the entries ``masked_policy_inputs`` names to 0 (the normalised mean), after normalisation.
+
+    ``entries`` maps an observation key to the indices hidden in its last dimension; saved in the
+    checkpoint's ``policy_preprocessor.json``, so evaluation hides what training hid.
+    """
+
+    entries: dict[str, list[int]]
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        return masked_inputs(observation, self.entries)
+
+    def get_config(self) -> dict[str, Any]:
+        return {"entries": self.entries}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+def masked_inputs(observation: dict[str, Any], entries: dict[str, list[int]]) -> dict[str, Any]:
+    """``observation`` with ``entries`` (key -> indices of its last dimension) set to 0; the rest shared."""
+    observation = dict(observation)
+    for key, indices in entries.items():
+        value = torch.as_tensor(observation[key]).clone()
+        value[..., indices] = 0.0
+        observation[key] = value
+    return observation
+
+
 class HindsightGoals:
     """The object state of every frame, normalised as a goal, and each frame's episode end (by global index)."""
 
@@ -153,6 +186,9 @@ class GoalConditionedTraining:
 
             require_segmented(dataset_meta.features, dataset_meta.root, dataset_meta.repo_id)
             check_training_env(dataset_meta)  # the world it evaluates in is the dataset's, before any step
+            self.config.robot_names = dataset_meta.features[OBS_STATE].get("names")
+            self.config.object_names = dataset_meta.features[OBS_ENV_STATE].get("names")
+            self.config.masked_entries()  # an unknown masked_policy_inputs name fails here, before any step
             stats = dataset_stats if dataset_stats is not None else dataset_meta.stats
             stats = normalising_stats(stats, self.config.goal_statistics)
             if self.config.goal_source == "hindsight":
@@ -161,6 +197,8 @@ class GoalConditionedTraining:
                 self.chunks = MemoryChunks(dataset_meta.root, self.config, stats)
             if self.config.windows_per_frame > 1 or self.config.changepoint_weight != 1.0:
                 refuse_episode_selection(dataset_meta.root, dataset_meta.repo_id)  # it draws frames of every episode
+        # the training batch from memory skips the preprocessor's MaskInputsStep: hide the same entries here
+        self.masked = self.config.masked_entries() if self.config.masked_policy_inputs else {}
         # lerobot-train seeds torch before making the policy: draws follow --seed.
         self._seed = torch.initial_seed()
         self._fallback_rng = np.random.default_rng(self._seed)
@@ -187,7 +225,7 @@ class GoalConditionedTraining:
             batch = self.chunks.batch(anchors)
         window = batch[OBS_ENV_STATE].dim() == 3  # diffusion: (B, n_obs_steps, o + g)
         if not hindsight and not noisy and not window:
-            return batch
+            return masked_inputs(batch, self.masked) if self.masked else batch
         batch = dict(batch)
         o = self.config.object_dim
         state, objects = batch[OBS_STATE], batch[OBS_ENV_STATE].clone()
@@ -213,16 +251,18 @@ class GoalConditionedTraining:
             if OBS_GOAL in keys:
                 objects[..., o:] += gaussian(objects[..., o:], std, rng)
         batch[OBS_STATE], batch[OBS_ENV_STATE] = state, objects
-        return batch
+        return masked_inputs(batch, self.masked) if self.masked else batch  # after the noise: hidden stays 0
 
 
 def make_gc_pre_post_processors(config, dataset_stats: dict | None = None):
-    """LeRobot's default pair (rename -> batch -> device -> normalise) with :class:`AppendGoalStep` last."""
+    """LeRobot's default pair (rename -> batch -> device -> normalise), then :class:`MaskInputsStep` where
+    ``masked_policy_inputs`` hides entries, and :class:`AppendGoalStep` last."""
     from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
     stats = normalising_stats(dataset_stats, config.goal_statistics)
     s = make_default_policy_processor_steps(config, stats, normalizer_device=config.device)
+    masks = [MaskInputsStep(config.masked_entries())] if config.masked_policy_inputs else []
     return make_policy_processor_pipelines(
-        input_steps=[s.rename_observations, s.add_batch_dim, s.to_device, s.normalize, AppendGoalStep()],
+        input_steps=[s.rename_observations, s.add_batch_dim, s.to_device, s.normalize, *masks, AppendGoalStep()],
         output_steps=[s.unnormalize, s.to_cpu],
     )

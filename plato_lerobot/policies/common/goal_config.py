@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from lerobot.configs import FeatureType, PolicyFeature
 
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
-from plato_lerobot.policies.common.config import GOAL_STATISTICS, MID_CONTACT_GOALS
+from plato_lerobot.policies.common.config import GOAL_STATISTICS, MID_CONTACT_GOALS, input_masks
 from plato_lerobot.policies.common.noise import DEFAULT_NOISE_KEYS, check_noise_options
 
 GOAL_SOURCES = ("hindsight", "dataset")
@@ -51,6 +51,13 @@ class GoalConditioning:
             the same name (30 there; :mod:`plato_lerobot.policies.common.chunks`). Ablated in Block2D
             at PLATO's 384k samples, 2 seeds: w = 30 takes ACT from 30.4 to 24.6 % and leaves Diffusion
             Policy at 32.5 / 31.1 %, so 1 stays (docs/results/block2d_cpu_lerobot_changepoint.md).
+        masked_policy_inputs: entries of the robot or object state the network does not see, as
+            ``"<key>.<name>"`` (e.g. ``"observation.state.vx"``), as the play policies' field of the same
+            name: set to 0 after normalisation (the dataset mean), in training and in the saved
+            preprocessor alike. Block2D's ego is kinematic, so its velocity is the previous command
+            (docs/notes.md, "The copycat problem"); masking ``vx`` / ``vy`` is the remedy ablated here.
+        robot_names, object_names: names of the ``observation.state`` / ``observation.environment_state``
+            entries, copied from the training dataset (they resolve ``masked_policy_inputs``).
     """
 
     goal_source: str = "hindsight"
@@ -62,6 +69,9 @@ class GoalConditioning:
     chunks_from_memory: bool = True
     windows_per_frame: int = 1
     changepoint_weight: float = 1.0
+    masked_policy_inputs: list[str] = field(default_factory=list)
+    robot_names: list[str] | None = None
+    object_names: list[str] | None = None
 
     def __post_init__(self):
         super().__post_init__()
@@ -89,6 +99,15 @@ class GoalConditioning:
                     f"{name}={value} draws its training frames from memory: set --policy.chunks_from_memory=true, "
                     f"or {name}={plain} for LeRobot's loader."
                 )
+
+    def masked_entries(self) -> dict[str, list[int]]:
+        """Per input key, the indices ``masked_policy_inputs`` hides (keys without any left out)."""
+        masks = input_masks(
+            self.masked_policy_inputs,
+            {OBS_STATE: self.robot_names or [], OBS_ENV_STATE: self.object_names or []},
+            {OBS_STATE: len(self.robot_names or []), OBS_ENV_STATE: len(self.object_names or [])},
+        )
+        return {key: [i for i, hidden in enumerate(mask) if hidden] for key, mask in masks.items() if any(mask)}
 
     # LeRobot's loader reads these to fetch chunks; from memory it fetches single frames and
     # MemoryChunks applies the model's own deltas (chunk_*_deltas).

@@ -11,7 +11,11 @@ frame with its action chunk for gc_act / gc_diffusion; samples = steps x batch x
 ``windows_per_frame``, so the x axis compares the data each method has seen.
 The training L1 logged at each checkpoint is kept next to success, because on play data a lower
 L1 can mean *more* copying (see docs/notes.md, "The copycat problem"). A rerun with the same
-``--out`` keeps finished trainings and evaluations, so a long curve can be resumed::
+``--out`` keeps finished trainings and evaluations, so a long curve can be resumed; a rerun with a
+larger ``--steps`` (same ``--every``) continues a finished training with ``lerobot-train --resume``,
+which LeRobot makes sample-exact, so 18,000 steps then 36,000 are one 36,000-step run. That holds
+for a constant learning rate only: a method with a schedule (Diffusion Policy's cosine, sized to the
+total steps) is refused and trains afresh in another ``--out``::
 
     python benchmarks/learning_curve.py --dataset data/block2d_play_segmented --repo-id local/block2d_play_segmented \\
         --methods plato play_lmp play_gcbc --steps 3000 --every 750 --batch-size 16 --jobs 2 --out outputs/curve
@@ -27,6 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -42,6 +47,8 @@ from plato_lerobot.benchmark.runner import (
 )
 from plato_lerobot.scripts.arguments import positive
 from plato_lerobot.worlds.registry import WORLDS
+
+CONTINUATION_LOG = re.compile(r"\.train_(?P<first>\d+)_to_\d+\.log")
 
 
 def run(args: list[str], log: Path) -> None:
@@ -69,44 +76,99 @@ def policy_flags(method: str, args) -> list[str]:
 
 
 def checkpoint(run_dir: Path, step: int, steps: int) -> Path:
+    """The checkpoint of ``step``; an extended run keeps the names its first ``--steps`` gave (zero-padded)."""
     from lerobot.common.train_utils import get_step_identifier
 
+    for saved in (run_dir / "checkpoints").glob("[0-9]*"):
+        if int(saved.name) == step:
+            return saved / "pretrained_model"
     return run_dir / "checkpoints" / get_step_identifier(step, steps) / "pretrained_model"
 
 
+def trained_steps(run_dir: Path) -> int:
+    """The step of the run's last checkpoint (0 when it has none)."""
+    state = run_dir / "checkpoints" / "last" / "training_state" / "training_step.json"
+    return json.loads(state.read_text())["step"] if state.exists() else 0
+
+
+def train_flags(method: str, args, out: Path) -> list[str]:
+    """What this run's ``lerobot-train`` is given, fresh or resumed (resumed, the same flags override the
+    checkpoint's config, so a changed setting would show in its train_config.json)."""
+    return [
+        f"--policy.type={method}",
+        f"--dataset.repo_id={args.repo_id}",
+        f"--dataset.root={args.dataset}",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+        f"--batch_size={args.batch_size}",
+        f"--steps={args.steps}",
+        f"--save_freq={args.every}",
+        f"--log_freq={args.every}",
+        "--num_workers=0",
+        f"--seed={args.seed}",
+        f"--output_dir={out}",
+        "--wandb.enable=false",
+        *policy_flags(method, args),
+    ]
+
+
+def extension_refusal(method: str, out: Path, done: int, args) -> str | None:
+    """Why the finished ``done``-step training in ``out`` cannot be continued to ``--steps``, or None."""
+    from lerobot.configs import PreTrainedConfig
+
+    if PreTrainedConfig.get_choice_class(method)().get_scheduler_preset() is not None:
+        return (
+            f"{method}: {out} holds a finished {done}-step training and {method}'s learning-rate schedule is sized to "
+            f"the total steps, so continuing it to {args.steps} is not a {args.steps}-step run: use another --out"
+        )
+    if done % args.every:
+        return f"{method}: {out} was saved every other number of steps than --every {args.every}: use another --out"
+    return None
+
+
 def train(method: str, args, out: Path) -> dict[int, float]:
-    """Train once (kept if its last checkpoint and log are there) and read the L1 logged at each checkpoint."""
+    """Train once (kept if its last checkpoint and log are there; continued if a shorter run finished) and read
+    the L1 logged at each checkpoint."""
     log_path = out.with_suffix(".train.log")
-    if checkpoint(out, args.steps, args.steps).exists() and log_path.exists():
+    done = trained_steps(out) if log_path.exists() else 0
+    if done >= args.steps and checkpoint(out, args.steps, args.steps).exists():
         print(f"{method}: trained before, kept ({out})", flush=True)
+    elif done:
+        if refusal := extension_refusal(method, out, done, args):
+            raise SystemExit(refusal)
+        more = out.with_suffix(f".train_{done}_to_{args.steps}.log")
+        print(f"{method}: continuing {done} -> {args.steps} steps (progress: tail -f {more})", flush=True)
+        config = out / "checkpoints" / "last" / "pretrained_model" / "train_config.json"
+        run(
+            [
+                command_path("lerobot-train"),
+                "--resume=true",
+                f"--config_path={config}",
+                *train_flags(method, args, out),
+            ],
+            more,
+        )
     else:
         print(
             f"{method}: training {args.steps} steps x batch {args.batch_size} (progress: tail -f {log_path})",
             flush=True,
         )
-        run(
-            [
-                command_path("lerobot-train"),
-                f"--policy.type={method}",
-                f"--dataset.repo_id={args.repo_id}",
-                f"--dataset.root={args.dataset}",
-                "--policy.device=cpu",
-                "--policy.push_to_hub=false",
-                f"--batch_size={args.batch_size}",
-                f"--steps={args.steps}",
-                f"--save_freq={args.every}",
-                f"--log_freq={args.every}",
-                "--num_workers=0",
-                f"--seed={args.seed}",
-                f"--output_dir={out}",
-                "--wandb.enable=false",
-                *policy_flags(method, args),
-            ],
-            log_path,
-        )
-    # LeRobot rounds the logged step ("2K" for 1500), so the k-th log line is step k * every
-    values = [float(m["l1"]) for m in L1_LINE.finditer(log_path.read_text(errors="replace"))]
-    return dict(zip(range(args.every, args.steps + 1, args.every), values, strict=False))
+        run([command_path("lerobot-train"), *train_flags(method, args, out)], log_path)
+    # LeRobot rounds the logged step ("2K" for 1500), so the k-th log line of a run from step s is s + k * every
+    l1 = {}
+    for log, first in training_logs(out):
+        values = [float(m["l1"]) for m in L1_LINE.finditer(log.read_text(errors="replace"))]
+        l1.update(zip(range(first + args.every, args.steps + 1, args.every), values, strict=False))
+    return l1
+
+
+def training_logs(out: Path) -> list[tuple[Path, int]]:
+    """The run's training logs with the step each began at: the first run's, then each continuation's."""
+    continued = []
+    for log in out.parent.glob(f"{out.name}.train_*_to_*.log"):
+        if found := CONTINUATION_LOG.fullmatch(log.name[len(out.name) :]):
+            continued.append((log, int(found["first"])))
+    return [(out.with_suffix(".train.log"), 0), *sorted(continued, key=lambda pair: pair[1])]
 
 
 def evaluate(model: Path, args, out: Path) -> dict:

@@ -199,7 +199,8 @@ def test_test_time_ablation_evaluates_the_benchmarks_checkpoint_again_with_the_f
 def test_learning_curve_counts_a_lerobot_policys_samples_and_keeps_finished_points(smoke, tmp_path):
     """benchmarks/learning_curve.py on the smoke play: gc_act's samples are steps x batch x its checkpoint's
     windows_per_frame (the play methods' preset value does not reach it), the extra --policy flags reach its
-    config, per-task success is kept, and a rerun keeps the training and both evaluations."""
+    config, per-task success is kept, a rerun keeps the training and both evaluations, and a larger --steps
+    continues the finished training."""
     out, _ = smoke
     curve_dir = tmp_path / "curve"
     command = [
@@ -242,6 +243,17 @@ def test_learning_curve_counts_a_lerobot_policys_samples_and_keeps_finished_poin
     assert (
         curve_dir / "gc_act" / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors"
     ).stat().st_mtime == trained
+    # a larger --steps continues the finished training (lerobot-train --resume) instead of starting again
+    longer = [*command[: command.index("--steps") + 1], "6", *command[command.index("--steps") + 2 :]]
+    assert "continuing 4 -> 6 steps" in run(longer)
+    points = json.loads((curve_dir / "learning_curve.json").read_text())["curves"]["gc_act"]
+    assert [(p["step"], p["samples"]) for p in points] == [(2, 16), (4, 32), (6, 48)]
+    assert all(p["l1"] is not None for p in points)  # the continuation's log gives step 6's
+    assert (
+        curve_dir / "gc_act" / "checkpoints" / "000004" / "pretrained_model" / "model.safetensors"
+    ).stat().st_mtime == trained
+    state = curve_dir / "gc_act" / "checkpoints" / "last" / "training_state" / "training_step.json"
+    assert json.loads(state.read_text())["step"] == 6
 
     # benchmarks/curve_table.py: a checkpoint of the curve as a table row beside the benchmark's rows
     table = tmp_path / "table.json"
@@ -255,7 +267,7 @@ def test_learning_curve_counts_a_lerobot_policys_samples_and_keeps_finished_poin
         16,
         2,
     )
-    assert rows["ACT"]["steps"] == 4 and rows["ACT"]["tasks"]["lift"]["per_seed"] == [points[1]["tasks"]["lift"]]
+    assert rows["ACT"]["steps"] == 6 and rows["ACT"]["tasks"]["lift"]["per_seed"] == [points[2]["tasks"]["lift"]]
     assert (
         rows["PLATO"]["samples"]
         == rows["PLATO"]["steps"] * rows["PLATO"]["batch_size"] * rows["PLATO"]["windows_per_frame"]
@@ -267,6 +279,29 @@ def test_learning_curve_counts_a_lerobot_policys_samples_and_keeps_finished_poin
         ok=False,
     )
     assert "the runs repeat a seed ([0, 0])" in refused
+
+
+def test_learning_curve_refuses_to_continue_a_run_whose_learning_rate_schedule_is_sized_to_its_steps(smoke, tmp_path):
+    """Diffusion Policy's cosine schedule spans the run's --steps: continuing a finished run to more steps would
+    not be a longer run, so a larger --steps over it is refused before anything trains."""
+    out, _ = smoke
+    run_dir = tmp_path / "curve" / "gc_diffusion"
+    (run_dir / "checkpoints" / "last" / "training_state").mkdir(parents=True)
+    (run_dir / "checkpoints" / "last" / "training_state" / "training_step.json").write_text('{"step": 4}')
+    run_dir.with_suffix(".train.log").write_text("")
+    refused = run(
+        [
+            sys.executable,
+            str(REPO / "benchmarks" / "learning_curve.py"),
+            "--dataset",
+            str(out / "data" / "play_segmented"),
+        ]
+        + ["--repo-id", "local/block2d_play_segmented", "--methods", "gc_diffusion", "--steps", "6", "--every", "2"]
+        + ["--out", str(tmp_path / "curve")],
+        ok=False,
+    )
+    assert "learning-rate schedule is sized to the total steps" in refused and "use another --out" in refused
+    assert not (run_dir / "checkpoints" / "000006").exists()
 
 
 def write_curve(folder: Path, seed: int, flags: list[str]) -> None:

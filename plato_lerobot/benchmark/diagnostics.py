@@ -74,6 +74,22 @@ def contact_speed(speeds: list[float], contacts: list[bool]) -> float | None:
     return float(np.mean(touching)) if touching else None
 
 
+APPROACH_FRAMES = 5  # the robot's approach: its lowest speed over this many frames before the first contact
+
+
+def approach_speed(speeds: list[float], contacts: list[bool]) -> float | None:
+    """The robot's lowest speed over the ``APPROACH_FRAMES`` frames before its first contact; None without one.
+
+    The scripted reach stops next to the object (a few px/s) and the push then strikes it; a policy that
+    blends the reach into the push glides in at its cruising speed instead, and meets a tall Block2D
+    block too slowly to tip it (docs/notes.md, "Block2D Tip, measured"). Near 0 here means the robot
+    braked before it struck; its cruising speed means it glided."""
+    if True not in contacts or contacts.index(True) == 0:
+        return None
+    first = contacts.index(True)
+    return float(min(speeds[max(0, first - APPROACH_FRAMES) : first]))
+
+
 def object_travel(axes: RobotAxes, positions: np.ndarray, goal: np.ndarray) -> dict:
     """How the object's centre moved against the goal: its closest approach, and how far it went past.
 
@@ -233,6 +249,7 @@ def rollout(
                 "success": success,
                 "speed": float(np.mean(speeds)),
                 "contact_speed": contact_speed(speeds, contacts),
+                "approach_speed": approach_speed(speeds, contacts),
                 **first,
                 **object_travel(axes, np.array(objects), obs[F.ENV_GOAL][axes.object_position]),
             }
@@ -240,8 +257,12 @@ def rollout(
 
 def demo_speeds(axes: RobotAxes, observations: list[dict], contacts: np.ndarray) -> dict:
     """The goal demo's mean robot speed and its speed at contact, as ``rollout`` measures the policy's."""
-    speeds = [float(axes.speed(obs[F.ENV_AGENT_POS])) for obs in observations[1:]]
-    return {"demo_speed": float(np.mean(speeds)), "demo_contact_speed": contact_speed(speeds, list(contacts))}
+    speeds, contacts = [float(axes.speed(obs[F.ENV_AGENT_POS])) for obs in observations[1:]], list(contacts)
+    return {
+        "demo_speed": float(np.mean(speeds)),
+        "demo_contact_speed": contact_speed(speeds, contacts),
+        "demo_approach_speed": approach_speed(speeds, contacts),
+    }
 
 
 def diagnose(axes: RobotAxes, checkpoint: str, loaded, tasks: list[str], episodes: int, seed: int = 200_000) -> dict:
@@ -282,7 +303,8 @@ def mean_of_measured(values: list[float | None]) -> float | None:
 def summarise(rows: list[dict]) -> dict:
     """Means over a task's episodes; the object's travel also over its failed episodes alone (``failed_*``,
     None when none failed), since where the object went matters where it did not reach the goal."""
-    summary = {key: mean_of_measured([r[key] for r in rows]) for key in ("demo_speed", "demo_contact_speed")}
+    demo_keys = ("demo_speed", "demo_contact_speed", "demo_approach_speed")
+    summary = {key: mean_of_measured([r[key] for r in rows]) for key in demo_keys}
     for source in ("prior", "posterior"):
         if source in rows[0]:
             summary[source] = {key: mean_of_measured([r[source][key] for r in rows]) for key in rows[0][source]}
@@ -307,7 +329,7 @@ def print_report(report: dict) -> None:
     )
     print(
         header + f"  1st waypoint: err / from robot / demo's from robot ({unit})  robot speed / demo speed ({unit}/s)"
-        f"  at contact / demo's  failures' object: closest to goal / past it ({unit})"
+        f"  at contact / demo's  slowest before contact / demo's  failures' object: closest to goal / past it ({unit})"
     )
     for task, row in tasks.items():
         line = f"{task:<15} {row['prior']['success']:>13.0%}"
@@ -320,6 +342,7 @@ def print_report(report: dict) -> None:
         )
         line += f"  {waypoint:>52}  {p['speed']:>15.1f} / {row['demo_speed']:.1f}"
         line += f"  {speed_text(p['contact_speed']):>10} / {speed_text(row['demo_contact_speed'])}"
+        line += f"  {speed_text(p['approach_speed']):>21} / {speed_text(row['demo_approach_speed'])}"
         closest, past = p["failed_object_closest"], p["failed_object_past_goal"]
         line += f"  {'-' if closest is None else f'{closest:.1f}':>27} / {'-' if past is None else f'{past:+.1f}'}"
         print(line)

@@ -11,7 +11,9 @@ world: distances in px in Block2D, in mm in the Panda worlds, where "the robot" 
   offset) is far away;
 * the mean robot speed of the rollouts next to the goal demos': a policy that barely moves shows
   here first; and its speed over the first 5 frames in contact with the object: a push that meets a
-  tall Block2D block at half the demos' speed slides it instead of tipping it;
+  tall Block2D block at half the demos' speed slides it instead of tipping it; and its slowest speed
+  over the 5 frames before that contact: the scripted reach stops by the object and then strikes,
+  a policy that blends the reach into the push glides in at its cruising speed;
 * where the object went: its closest approach to the goal, and how far it went past the goal along
   the start -> goal line (negative: it stopped short): a lift that overshoots the goal height and
   one that never leaves the surface fail alike, and these tell them apart;

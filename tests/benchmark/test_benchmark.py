@@ -404,9 +404,11 @@ def test_diagnose_reports_prior_and_posterior_rollouts(smoke, tmp_path):
     for row in report["tasks"].values():
         assert row["demo_speed"] > 10.0  # goal demos move
         assert row["demo_contact_speed"] > 10.0  # and touch the object moving
+        assert row["demo_approach_speed"] < 20.0  # the scripted reach stops by the object before it acts
         for source in ("prior", "posterior"):
             assert 0.0 <= row[source]["success"] <= 1.0 and row[source]["speed"] >= 0.0
             assert row[source]["contact_speed"] is None or row[source]["contact_speed"] >= 0.0
+            assert row[source]["approach_speed"] is None or row[source]["approach_speed"] >= 0.0
             assert row[source]["demo_first_waypoint_from_robot"] > 5.0  # a reach target, not the ego itself
             assert row[source]["object_closest"] >= 0.0
             assert row[source]["object_past_goal"] is not None  # a push and a lift move the block's centre
@@ -610,23 +612,30 @@ def test_object_travel_tells_an_overshoot_from_a_stop_short():
 
 
 def test_speed_at_contact_is_over_the_first_contact_frames_and_absent_without_contact():
-    from plato_lerobot.benchmark.diagnostics import contact_speed, summarise
+    from plato_lerobot.benchmark.diagnostics import approach_speed, contact_speed, summarise
     from plato_lerobot.benchmark.results import summarise_diagnoses
 
     speeds, contacts = [1, 2, 3, 4, 5, 6, 7], [False, True, True, False, True, True, True]
     assert contact_speed(speeds, contacts) == pytest.approx(4.6)  # frames 2, 3, 5, 6, 7
     assert contact_speed(speeds, [False] * 7) is None
+    # the slowest of the 5 frames before the first contact: a stop before the strike, or a glide
+    braked = [90, 60, 30, 8, 5, 6, 110, 100]
+    assert approach_speed(braked, [False] * 6 + [True, True]) == 5
+    assert approach_speed([40.0] * 8, [False] * 6 + [True, True]) == 40.0
+    assert approach_speed([3, 50], [False, True]) == 3  # fewer frames before it than 5
+    assert approach_speed(speeds, [True] * 7) is None and approach_speed(speeds, [False] * 7) is None
     touched = {"success": 1.0, "speed": 2.0, "contact_speed": 30.0}
     missed = {"success": 0.0, "speed": 4.0, "contact_speed": None}
     rows = [
-        {"prior": touched, "demo_speed": 5.0, "demo_contact_speed": 50.0},
-        {"prior": missed, "demo_speed": 7.0, "demo_contact_speed": 70.0},
+        {"prior": touched, "demo_speed": 5.0, "demo_contact_speed": 50.0, "demo_approach_speed": 4.0},
+        {"prior": missed, "demo_speed": 7.0, "demo_contact_speed": 70.0, "demo_approach_speed": None},
     ]
     task = summarise(rows)
     assert (
         task["prior"]["contact_speed"] == 30.0 and task["prior"]["speed"] == 3.0 and task["demo_contact_speed"] == 60.0
     )
-    never = summarise([{"prior": missed, "demo_speed": 5.0, "demo_contact_speed": 50.0}])
+    assert task["demo_approach_speed"] == 4.0  # the demo without a contact left out
+    never = summarise([{"prior": missed, "demo_speed": 5.0, "demo_contact_speed": 50.0, "demo_approach_speed": 3.0}])
     assert never["prior"]["contact_speed"] is None
     report = {"seed": 0, "episodes_per_task": 2, "distance_unit": "px", "tasks": {"push": task, "tip": never}}
     assert summarise_diagnoses([report])["robot_contact_speed"] == 30.0  # the task without a contact left out

@@ -278,6 +278,8 @@ def summarise_diagnoses(reports: list[dict]) -> dict | None:
         "demo_speed": average(None, "demo_speed"),
         "robot_contact_speed": average("prior", "contact_speed"),
         "demo_contact_speed": average(None, "demo_contact_speed"),
+        "robot_approach_speed": average("prior", "approach_speed"),
+        "demo_approach_speed": average(None, "demo_approach_speed"),
     }
 
 
@@ -341,21 +343,31 @@ def markdown(results: dict) -> str:
             + ": success with the prior's z (what `lerobot-eval` measures, on other start states) and "
             "with the posterior's z of the goal demo's interaction (a gap: a weak prior); the mean speed of "
             "the robot (Block2D's ego, the Panda's end-effector) in the rollouts against the goal demos', over "
-            "the episode and over its first 5 frames in contact with the object.",
+            "the episode, over its first 5 frames in contact with the object, and its slowest over the 5 frames "
+            "before that contact (the scripted reach stops by the object before it acts; a policy that glides in "
+            "keeps its cruising speed).",
             "",
             f"| method | success, prior z (%) | success, posterior z (%) | robot speed ({first['unit']}/s) | "
-            f"goal demos ({first['unit']}/s) | robot at contact | goal demos at contact |",
-            "|---|---|---|---|---|---|---|",
+            f"goal demos ({first['unit']}/s) | robot at contact | goal demos at contact | robot before contact | "
+            "goal demos before contact |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for row in diagnosed:
             d = row["diagnose"]
-            posterior, at_contact, demo_at_contact = (
+            measured = (
                 "-" if d.get(key) is None else f"{d[key]:.1f}"
-                for key in ("posterior_success", "robot_contact_speed", "demo_contact_speed")
+                for key in (
+                    "posterior_success",
+                    "robot_contact_speed",
+                    "demo_contact_speed",
+                    "robot_approach_speed",
+                    "demo_approach_speed",
+                )
             )
+            posterior, at_contact, demo_at_contact, before, demo_before = measured
             lines.append(
                 f"| {row['name']} | {d['prior_success']:.1f} | {posterior} | {d['robot_speed']:.1f} | "
-                f"{d['demo_speed']:.1f} | {at_contact} | {demo_at_contact} |"
+                f"{d['demo_speed']:.1f} | {at_contact} | {demo_at_contact} | {before} | {demo_before} |"
             )
     if merged := results.get("merged_from"):
         lines += [

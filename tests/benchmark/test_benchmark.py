@@ -624,8 +624,8 @@ def test_speed_at_contact_is_over_the_first_contact_frames_and_absent_without_co
     assert approach_speed([40.0] * 8, [False] * 6 + [True, True]) == 40.0
     assert approach_speed([3, 50], [False, True]) == 3  # fewer frames before it than 5
     assert approach_speed(speeds, [True] * 7) is None and approach_speed(speeds, [False] * 7) is None
-    touched = {"success": 1.0, "speed": 2.0, "contact_speed": 30.0}
-    missed = {"success": 0.0, "speed": 4.0, "contact_speed": None}
+    touched = {"success": 1.0, "speed": 2.0, "contact_speed": 30.0, "approach_speed": 12.0}
+    missed = {"success": 0.0, "speed": 4.0, "contact_speed": None, "approach_speed": None}
     rows = [
         {"prior": touched, "demo_speed": 5.0, "demo_contact_speed": 50.0, "demo_approach_speed": 4.0},
         {"prior": missed, "demo_speed": 7.0, "demo_contact_speed": 70.0, "demo_approach_speed": None},
@@ -638,7 +638,9 @@ def test_speed_at_contact_is_over_the_first_contact_frames_and_absent_without_co
     never = summarise([{"prior": missed, "demo_speed": 5.0, "demo_contact_speed": 50.0, "demo_approach_speed": 3.0}])
     assert never["prior"]["contact_speed"] is None
     report = {"seed": 0, "episodes_per_task": 2, "distance_unit": "px", "tasks": {"push": task, "tip": never}}
-    assert summarise_diagnoses([report])["robot_contact_speed"] == 30.0  # the task without a contact left out
+    summary = summarise_diagnoses([report])
+    assert summary["robot_contact_speed"] == 30.0  # the task without a contact left out
+    assert summary["robot_approach_speed"] == 12.0 and summary["demo_approach_speed"] == pytest.approx(3.5)
 
 
 def test_mean_se_and_eval_parsing():

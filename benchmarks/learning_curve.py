@@ -131,7 +131,9 @@ def train(method: str, args, out: Path) -> dict[int, float]:
     the L1 logged at each checkpoint."""
     log_path = out.with_suffix(".train.log")
     done = trained_steps(out) if log_path.exists() else 0
-    if done >= args.steps and checkpoint(out, args.steps, args.steps).exists():
+    if done >= args.steps:
+        if not checkpoint(out, args.steps, args.steps).exists():
+            raise SystemExit(f"{method}: {out} holds a {done}-step training with no checkpoint at step {args.steps}")
         print(f"{method}: trained before, kept ({out})", flush=True)
     elif done:
         if refusal := extension_refusal(method, out, done, args):

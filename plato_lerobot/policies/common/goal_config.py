@@ -29,7 +29,11 @@ class GoalConditioning:
             statistics, ``goal`` with ``observation.goal``'s; as the play policies' field of the same
             name (docs/training.md, "Goal statistics").
         hindsight_horizon: H of the hindsight rule: the goal is k steps ahead, k uniform in [1, H - 1],
-            clipped to the episode's last frame. 20 = Play-GCBC's Block2D window.
+            clipped to the episode's last frame. 20 = Play-GCBC's Block2D window (the 3D configs: 40).
+            Block2D's goal demos take 30-100 steps; at PLATO's 384k samples, 2 seeds, H 40 takes ACT
+            from 30.4 to 53.2 % and Diffusion Policy from 32.5 to 37.5 %
+            (docs/results/block2d_cpu_lerobot_horizon.md). configs/block2d keep 20 until a third seed,
+            the ``stage_end`` goal rule and the play methods' own H = 40 are measured.
         mid_contact_goal: where a hindsight goal inside a contact run goes, as the play methods'
             field of the same name (``as_drawn``, the default, ``contact_end`` or ``stage_end``;
             docs/notes.md, "Goals caught mid-contact").

@@ -22,6 +22,7 @@ from lerobot.policies.factory import get_policy_class, make_policy, make_pre_pos
 
 import lerobot_policy_plato  # noqa: F401  (registers the policy types, as LeRobot's CLIs do)
 from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
+from plato_lerobot.policies.common.networks import L1Waypoint, WaypointMixture
 from plato_lerobot.policies.common.sampler import NotSegmentedError
 
 from helpers import BIN, run
@@ -358,7 +359,7 @@ def test_changepoint_weight_shifts_the_loss_towards_changepoints(play):
         config = PreTrainedConfig.get_choice_class("play_gcbc")(device="cpu", changepoint_weight=weight)
         policy = make_policy(config, ds_meta=meta)
         sample = policy.draw(np.random.default_rng(0), 64)
-        losses[weight] = policy.action_l1(sample.main, None)
+        losses[weight], _ = policy.action_loss(sample.main, None)
         steps = sample.main.robot.shape[1] - 1
         goal = sample.main.goal[:, None].expand(-1, steps, -1)
         states = policy.masked_states(sample.main.robot[:, :steps], sample.main.objects[:, :steps])
@@ -386,6 +387,73 @@ def test_loss_decreases_and_is_deterministic(play, policy_type):
         optimizer.step()
     after, _ = policy.forward(held_out)
     assert after < 0.8 * before
+
+
+def test_mixture_head_with_one_component_is_the_l1_head():
+    """K = 1: the mixture's loss is the L1 head's exactly, so the two heads train on one scale."""
+    out, target = torch.randn(4, 7, 3), torch.randn(4, 7, 3)
+    mixture = WaypointMixture(action_dim=3, components=1, scale=0.05)
+    logit = torch.randn(4, 7, 1)
+    torch.testing.assert_close(mixture.loss(torch.cat([logit, out], -1), target), L1Waypoint(3).loss(out, target))
+    torch.testing.assert_close(mixture.action(torch.cat([logit, out], -1)), out)
+
+
+def test_mixture_head_keeps_both_moves_and_acts_on_the_likelier():
+    """One input, two next moves (stop: 70 %, strike: 30 %): the mixture learns both waypoints and
+    their weights, and acts on the stop."""
+    torch.manual_seed(0)
+    stop, strike = torch.tensor([0.0, 0.0]), torch.tensor([1.0, 0.6])
+    targets = torch.where(torch.rand(512, 1) < 0.7, stop, strike)
+    mixture = WaypointMixture(action_dim=2, components=3, scale=0.05)
+    out = torch.zeros(mixture.out_dim, requires_grad=True)
+    with torch.no_grad():
+        out[3:] = torch.randn(6) * 0.3  # the means start apart, as a network's outputs do
+    optimizer = torch.optim.Adam([out], lr=0.05)
+    for _ in range(400):
+        loss = mixture.loss(out.expand(512, -1), targets).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    log_weights, means = mixture.split(out.detach())
+    for move, share in ((stop, 0.7), (strike, 0.3)):
+        near = (means - move).abs().max(dim=-1).values < 0.05
+        assert near.any() and abs(float(log_weights.exp()[near].sum()) - share) < 0.05
+    torch.testing.assert_close(mixture.action(out.detach()), stop, atol=0.05, rtol=0)
+
+
+def test_a_policy_with_the_mixture_head_trains_acts_and_reloads(play, tmp_path):
+    torch.manual_seed(0)
+    config = PreTrainedConfig.get_choice_class("plato")(device="cpu", action_head="mixture", action_components=3)
+    policy = make_policy(config, ds_meta=metadata(play))
+    assert policy.policy.head[-1].out_features == 3 * (3 + 1)
+    optimizer = torch.optim.Adam(policy.parameters(), lr=2e-3)
+    held_out = {"index": torch.arange(64)}
+    before, info = policy.forward(held_out)
+    assert 0.0 < info["l1"] < 5.0 and "l1_pre" in info
+    for step in range(40):
+        loss, _ = policy.forward({"index": torch.randint(0, 800, (32,), generator=torch.Generator().manual_seed(step))})
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    assert policy.forward(held_out)[0] < 0.8 * before
+    policy.save_pretrained(tmp_path / "model")
+    reloaded = get_policy_class("plato").from_pretrained(tmp_path / "model")
+    obs = observation(batch=2, seed=3)
+    policy.reset()
+    reloaded.reset()
+    actions = torch.stack([policy.select_action(obs) for _ in range(5)])
+    assert actions.shape == (5, 2, 3)
+    torch.testing.assert_close(torch.stack([reloaded.select_action(obs) for _ in range(5)]), actions)
+
+
+def test_mixture_head_options_are_checked():
+    plato = PreTrainedConfig.get_choice_class("plato")
+    with pytest.raises(ValueError, match="action_head must be one of"):
+        plato(device="cpu", action_head="gmm")
+    with pytest.raises(ValueError, match="action_components >= 1"):
+        plato(device="cpu", action_head="mixture", action_components=0)
+    with pytest.raises(ValueError, match="train with one of the two"):
+        plato(device="cpu", action_head="mixture", residual_pose=True)
 
 
 def test_windows_per_frame_draws_that_many_windows_per_loaded_frame(play):

@@ -20,6 +20,7 @@ WINDOW_SAMPLING_MODES = ("released_code", "uniform")
 GOAL_STATISTICS = ("object_state", "goal")  # PlayConfig.goal_statistics
 GOAL_MODES = ("paper", "released_code")
 MID_CONTACT_GOALS = ("as_drawn", "contact_end", "stage_end")  # PlayConfig / GoalConditioning.mid_contact_goal
+ACTION_HEADS = ("l1", "mixture")  # PlayConfig.action_head
 # The PlayConfig fields that change only how a trained policy acts, not what it learns: an evaluation
 # may set them on any checkpoint (benchmarks/ablation.py --test-time).
 TEST_TIME_FIELDS = ("replan_horizon", "flush_horizon")
@@ -140,6 +141,17 @@ class PlayConfig(PreTrainedConfig):
             the arm hovers near where it starts and never reaches the box, since an offset near 0 (the
             play's many held waypoints) fits most frames, and nothing anchors the waypoint to the
             object (docs/results/block3d_platforms_cpu_residual_pose.md). Kept off.
+        action_head: what the policy network's output is. ``l1`` (default, as released): the waypoint,
+            trained with L1. ``mixture``: ``action_components`` candidate waypoints and their weights
+            (a mixture of Laplace densities of scale ``action_mixture_scale``, in units of each action
+            entry's std), trained by likelihood; the action is the most likely candidate's waypoint
+            (:class:`.networks.WaypointMixture`). Why: where the play holds two next moves for one
+            state, the L1 head settles between them (Block2D's Tip: every method glides into the block
+            where the demonstrator stops, then strikes; docs/notes.md, "Block2D Tip, measured").
+        action_components: K of the ``mixture`` head.
+        action_mixture_scale: the ``mixture`` head's scale b: with K = 1 its loss is the L1 head's;
+            candidates closer than about b act as one. 0.05 is below the L1 head's training error on
+            Block2D (0.07) and a tenth of the gap between a stop beside the block and a strike.
         optimizer_*: Adam as in the released trainer (docs/reference.md, 'Optimisation'): lr 2e-4/512
             per sample, i.e. 4e-4 at batch 1024. They are policy fields because lerobot-train ignores
             ``--optimizer.*`` while ``use_policy_training_preset`` is true (the default); scale the lr with
@@ -166,6 +178,9 @@ class PlayConfig(PreTrainedConfig):
     state_noise_keys: list[str] = field(default_factory=lambda: list(DEFAULT_NOISE_KEYS))
     input_clip: float = 0.0
     residual_pose: bool = False
+    action_head: str = "l1"
+    action_components: int = 4
+    action_mixture_scale: float = 0.05
 
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
@@ -204,6 +219,22 @@ class PlayConfig(PreTrainedConfig):
         check_noise_options(self.state_noise_std, self.state_noise_keys)
         if self.input_clip < 0.0:
             raise ValueError(f"input_clip must be >= 0 (0 disables it), got {self.input_clip}.")
+        self.check_action_head()
+
+    def check_action_head(self) -> None:
+        if self.action_head not in ACTION_HEADS:
+            raise ValueError(f"action_head must be one of {ACTION_HEADS}, got {self.action_head!r}.")
+        if self.action_head == "mixture":
+            if self.action_components < 1 or self.action_mixture_scale <= 0.0:
+                raise ValueError(
+                    f"the mixture head needs action_components >= 1 and action_mixture_scale > 0, got "
+                    f"{self.action_components} and {self.action_mixture_scale}."
+                )
+            if self.residual_pose:
+                raise ValueError(
+                    "residual_pose offsets one waypoint from the robot's pose; with action_head=mixture there are "
+                    "several: train with one of the two."
+                )
 
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(

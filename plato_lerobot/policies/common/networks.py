@@ -2,7 +2,8 @@
 
 * posterior E: 2-layer bidirectional GRU, read out at the last time index, 2-layer MLP head;
 * prior E': MLP with 3 hidden layers;
-* policy pi: 2-layer GRU with an MLP head, fed (r_t, o_t, o_g[, z]) at every step.
+* policy pi: 2-layer GRU with an MLP head, fed (r_t, o_t, o_g[, z]) at every step; its output is read
+  by a waypoint head: the waypoint itself, trained with L1 (as released), or a mixture of waypoints.
 Both encoders end in the same diagonal Gaussian head. PyTorch default initialisation.
 """
 
@@ -70,6 +71,63 @@ class RecurrentPolicy(nn.Module):
         """``inputs`` (B, T, in_dim) -> actions (B, T, out_dim) and the GRU state to carry on."""
         out, hidden = self.gru(inputs, hidden)
         return self.head(out), hidden
+
+
+class L1Waypoint:
+    """The released head: the network's output is the (normalised) waypoint, trained with L1."""
+
+    def __init__(self, action_dim: int):
+        self.out_dim = action_dim
+
+    def loss(self, out: Tensor, target: Tensor) -> Tensor:
+        """Per step: mean |a_hat - a| over the action dims."""
+        return (out - target).abs().mean(dim=-1)
+
+    def action(self, out: Tensor) -> Tensor:
+        return out
+
+
+class WaypointMixture:
+    """K candidate waypoints and their log-weights: a mixture of Laplace densities with one fixed scale.
+
+    Why: where the play holds two next moves for one state (Block2D's reach stops beside the block,
+    then the tip's strike starts; docs/notes.md, "Block2D Tip, measured"), an L1 regression settles
+    between them and the robot glides into the block at half the strike's speed. Each of the K
+    components can take one of the moves, and the weights say which is likely.
+
+    The loss per step is ``-(b / D) log sum_k pi_k exp(-|a - mu_k|_1 / b)`` (D action dims, scale b):
+    with K = 1 it is the L1 head's loss exactly (plus a constant), so the loss keeps the L1 head's
+    scale against PLATO's KL and the changepoint weight; as b falls it tends to the L1 of the nearest
+    component plus b/D times the weights' cross-entropy. Components closer than about b act as one.
+    At test time the action is the mean of the most likely component: no sampling, so an evaluation
+    stays a pure function of its seed.
+    """
+
+    def __init__(self, action_dim: int, components: int, scale: float):
+        self.action_dim, self.components, self.scale = action_dim, components, scale
+        self.out_dim = components * (action_dim + 1)
+
+    def split(self, out: Tensor) -> tuple[Tensor, Tensor]:
+        """``out`` (..., K (D + 1)) -> log-weights (..., K) and means (..., K, D)."""
+        logits, means = out.split([self.components, self.components * self.action_dim], dim=-1)
+        return logits.log_softmax(dim=-1), means.unflatten(-1, (self.components, self.action_dim))
+
+    def loss(self, out: Tensor, target: Tensor) -> Tensor:
+        log_weights, means = self.split(out)
+        distance = (means - target[..., None, :]).abs().sum(dim=-1)  # (..., K)
+        return -(self.scale / self.action_dim) * torch.logsumexp(log_weights - distance / self.scale, dim=-1)
+
+    def action(self, out: Tensor) -> Tensor:
+        log_weights, means = self.split(out)
+        best = log_weights.argmax(dim=-1, keepdim=True)[..., None].expand(*means.shape[:-2], 1, self.action_dim)
+        return means.gather(-2, best).squeeze(-2)
+
+
+def waypoint_head(action_head: str, action_dim: int, components: int, scale: float) -> L1Waypoint | WaypointMixture:
+    """The policy's output head named by the config's ``action_head``."""
+    if action_head == "mixture":
+        return WaypointMixture(action_dim, components, scale)
+    return L1Waypoint(action_dim)
 
 
 def kl_per_sample(posterior: Normal, prior: Normal) -> Tensor:

@@ -27,7 +27,13 @@ from plato_lerobot.features import ACTION, OBS_ENV_STATE, OBS_GOAL, OBS_STATE
 from plato_lerobot.policies.common.batching import NormalisedFrames, Windows, clip_inputs
 from plato_lerobot.policies.common.config import PlayConfig
 from plato_lerobot.policies.common.finite import require_finite_loss
-from plato_lerobot.policies.common.networks import PosteriorEncoder, PriorEncoder, RecurrentPolicy, kl_per_sample
+from plato_lerobot.policies.common.networks import (
+    PosteriorEncoder,
+    PriorEncoder,
+    RecurrentPolicy,
+    kl_per_sample,
+    waypoint_head,
+)
 from plato_lerobot.policies.common.noise import gaussian
 from plato_lerobot.policies.common.processing import POSE_AXES, normalising_stats, pose_pairs, stay_action_map
 from plato_lerobot.policies.common.sampler import PlayFrames, require_segmented
@@ -79,12 +85,15 @@ class PlayPolicy(PreTrainedPolicy):
         self.config = config
         self.latent_dim = getattr(config, "latent_dim", 0)
         robot, objects, goal = config.robot_dim, config.object_dim, config.goal_dim
+        self.head = waypoint_head(
+            config.action_head, config.action_dim, config.action_components, config.action_mixture_scale
+        )
         self.policy = RecurrentPolicy(
             robot + objects + goal + self.latent_dim,
             config.policy_hidden_size,
             config.policy_head_size,
             config.policy_head_layers,
-            config.action_dim,
+            self.head.out_dim,
         )
         if self.latent_dim:
             prior_in = (robot if self.prior_sees_robot else 0) + objects + goal
@@ -196,7 +205,11 @@ class PlayPolicy(PreTrainedPolicy):
         return replace(windows, robot=parts[OBS_STATE], objects=parts[OBS_ENV_STATE], goal=parts[OBS_GOAL])
 
     def loss(self, sample: TrainingSample) -> tuple[Tensor, dict]:
-        """Per-sample L1(main) [+ alpha L1(pre)] [+ beta KL] (docs/reference.md, 'Losses'), and loggable parts."""
+        """Per-sample L1(main) [+ alpha L1(pre)] [+ beta KL] (docs/reference.md, 'Losses'), and loggable parts.
+
+        With ``action_head=mixture`` each L1 term is the mixture's loss; ``l1`` / ``l1_pre`` log the
+        L1 of the action the policy would take, for either head.
+        """
         z, info = None, {}
         total = torch.zeros(len(sample.main.goal), device=sample.main.goal.device)
         if self.latent_dim:
@@ -207,35 +220,45 @@ class PlayPolicy(PreTrainedPolicy):
             kl = kl_per_sample(posterior, prior)
             total = total + self.config.beta * kl
             info["kl"] = kl.mean().item()
-        main = self.action_l1(sample.main, z, sample.rng)
+        main, info["l1"] = self.action_loss(sample.main, z, sample.rng)
         total = total + main
-        info["l1"] = main.mean().item()
         if sample.pre is not None:
-            pre = self.action_l1(sample.pre, z, sample.rng)
+            pre, info["l1_pre"] = self.action_loss(sample.pre, z, sample.rng)
             total = total + self.config.pre_interaction_weight * pre
-            info["l1_pre"] = pre.mean().item()
         return total, info
 
     def posterior_input(self, sample: TrainingSample) -> Tensor:
         return sample.main.states
 
-    def action_l1(self, windows: Windows, z: Tensor | None, rng: np.random.Generator | None = None) -> Tensor:
-        """Per-sample mean |a_hat - a| over the first H - 1 steps and the action dims.
+    def action_loss(
+        self, windows: Windows, z: Tensor | None, rng: np.random.Generator | None = None
+    ) -> tuple[Tensor, float]:
+        """Per-sample action loss over the first H - 1 steps, and the batch mean of the L1 of the
+        actions the policy would take, averaged the same way (for the L1 head, the loss itself).
 
-        With ``changepoint_weight`` w != 1 the steps are averaged with weight w on the frames
-        whose action changes (see ``Windows``) and 1 elsewhere.
+        The L1 head's loss is the mean |a_hat - a| over the action dims (the mixture head's:
+        :class:`.networks.WaypointMixture`). With ``changepoint_weight`` w != 1 the steps are
+        averaged with weight w on the frames whose action changes (see ``Windows``) and 1 elsewhere.
         """
         steps = windows.robot.shape[1] - 1
         goal = windows.goal[:, None].expand(-1, steps, -1)
         states = self.masked_states(windows.robot[:, :steps], windows.objects[:, :steps], rng)
         parts = [states, goal] + ([z[:, None].expand(-1, steps, -1)] if z is not None else [])
-        predicted, _ = self.policy(torch.cat(parts, dim=-1))
-        predicted = self.with_residual_pose(predicted, windows.robot[:, :steps])
-        error = (predicted - windows.action[:, :steps]).abs().mean(dim=-1)
+        out, _ = self.policy(torch.cat(parts, dim=-1))
+        out = self.with_residual_pose(out, windows.robot[:, :steps])  # the L1 head only (the config refuses both)
+        target = windows.action[:, :steps]
+        loss = self.over_steps(self.head.loss(out, target), windows)
+        if self.config.action_head == "l1":
+            return loss, loss.mean().item()
+        taken = (self.head.action(out) - target).abs().mean(dim=-1)
+        return loss, self.over_steps(taken.detach(), windows).mean().item()
+
+    def over_steps(self, per_step: Tensor, windows: Windows) -> Tensor:
+        """(B, H - 1) -> (B,): the mean over steps, with ``changepoint_weight`` on the changepoint frames."""
         if self.config.changepoint_weight == 1.0:
-            return error.mean(dim=1)
-        weight = 1.0 + (self.config.changepoint_weight - 1.0) * windows.changepoint[:, :steps].float()
-        return (weight * error).sum(dim=1) / weight.sum(dim=1)
+            return per_step.mean(dim=1)
+        weight = 1.0 + (self.config.changepoint_weight - 1.0) * windows.changepoint[:, : per_step.shape[1]].float()
+        return (weight * per_step).sum(dim=1) / weight.sum(dim=1)
 
     def masked_states(self, robot: Tensor, objects: Tensor, rng: np.random.Generator | None = None) -> Tensor:
         """(robot, objects) as the policy network sees them: ``masked_policy_inputs`` set to 0.
@@ -312,9 +335,9 @@ class PlayPolicy(PreTrainedPolicy):
             prior_mean = self.prior(self.prior_input(robot, objects, goal)).mean
             self._plan = prior_mean if self._fixed_plan is None else self._fixed_plan
         parts = [self.masked_states(robot, objects), goal] + ([self._plan] if self.latent_dim else [])
-        action, self._hidden = self.policy(torch.cat(parts, dim=-1)[:, None], self._hidden)
+        out, self._hidden = self.policy(torch.cat(parts, dim=-1)[:, None], self._hidden)
         self._step += 1
-        return self.with_residual_pose(action, robot[:, None])
+        return self.head.action(self.with_residual_pose(out, robot[:, None]))
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:

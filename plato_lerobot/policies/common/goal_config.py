@@ -59,7 +59,9 @@ class GoalConditioning:
             ``"<key>.<name>"`` (e.g. ``"observation.state.vx"``), as the play policies' field of the same
             name: set to 0 after normalisation (the dataset mean), in training and in the saved
             preprocessor alike. Block2D's ego is kinematic, so its velocity is the previous command
-            (docs/notes.md, "The copycat problem"); masking ``vx`` / ``vy`` is the remedy ablated here.
+            (docs/notes.md, "The copycat problem"); masking ``vx`` / ``vy`` changes neither baseline at
+            PLATO's 384k samples (2 seeds: ACT 30.4 -> 29.6 %, Diffusion 32.5 -> 35.4 %;
+            docs/results/block2d_cpu_lerobot_velocity.md), so the configs show it.
         robot_names, object_names: names of the ``observation.state`` / ``observation.environment_state``
             entries, copied from the training dataset (they resolve ``masked_policy_inputs``).
     """

@@ -39,6 +39,7 @@ SETTINGS = (  # (config field, what the card calls it); fields a method lacks ar
     ("goal_mode", "goal sampling"),
     ("window_sampling", "window sampling"),
     ("changepoint_weight", "changepoint loss weight"),
+    ("action_head", "action head (l1: one waypoint; mixture: candidate waypoints)"),
     ("windows_per_frame", "windows per loaded frame"),
     ("optimizer_lr", "learning rate (Adam)"),
 )

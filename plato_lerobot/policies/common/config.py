@@ -147,7 +147,9 @@ class PlayConfig(PreTrainedConfig):
             entry's std), trained by likelihood; the action is the most likely candidate's waypoint
             (:class:`.networks.WaypointMixture`). Why: where the play holds two next moves for one
             state, the L1 head settles between them (Block2D's Tip: every method glides into the block
-            where the demonstrator stops, then strikes; docs/notes.md, "Block2D Tip, measured").
+            where the demonstrator stops, then strikes; docs/notes.md, "Block2D Tip, measured"). In
+            Block2D it lifts PLATO's Tip from 35 to 65 % over three seeds and neither baseline's average
+            (docs/results/block2d_cpu_mixture.md), so every config keeps ``l1``.
         action_components: K of the ``mixture`` head.
         action_mixture_scale: the ``mixture`` head's scale b: with K = 1 its loss is the L1 head's;
             candidates closer than about b act as one. 0.05 is below the L1 head's training error on

@@ -96,7 +96,7 @@ class WaypointMixture:
     components can take one of the moves, and the weights say which is likely.
 
     The loss per step is ``-(b / D) log sum_k pi_k exp(-|a - mu_k|_1 / b)`` (D action dims, scale b):
-    with K = 1 it is the L1 head's loss exactly (plus a constant), so the loss keeps the L1 head's
+    with K = 1 it is the L1 head's loss exactly, so the loss keeps the L1 head's
     scale against PLATO's KL and the changepoint weight; as b falls it tends to the L1 of the nearest
     component plus b/D times the weights' cross-entropy. Components closer than about b act as one.
     At test time the action is the mean of the most likely component: no sampling, so an evaluation

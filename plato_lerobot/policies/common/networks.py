@@ -73,6 +73,11 @@ class RecurrentPolicy(nn.Module):
         return self.head(out), hidden
 
 
+def l1_per_step(action: Tensor, target: Tensor) -> Tensor:
+    """Mean |a_hat - a| over the action dims."""
+    return (action - target).abs().mean(dim=-1)
+
+
 class L1Waypoint:
     """The released head: the network's output is the (normalised) waypoint, trained with L1."""
 
@@ -80,8 +85,7 @@ class L1Waypoint:
         self.out_dim = action_dim
 
     def loss(self, out: Tensor, target: Tensor) -> Tensor:
-        """Per step: mean |a_hat - a| over the action dims."""
-        return (out - target).abs().mean(dim=-1)
+        return l1_per_step(out, target)
 
     def action(self, out: Tensor) -> Tensor:
         return out

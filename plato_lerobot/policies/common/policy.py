@@ -32,6 +32,7 @@ from plato_lerobot.policies.common.networks import (
     PriorEncoder,
     RecurrentPolicy,
     kl_per_sample,
+    l1_per_step,
     waypoint_head,
 )
 from plato_lerobot.policies.common.noise import gaussian
@@ -250,8 +251,8 @@ class PlayPolicy(PreTrainedPolicy):
         loss = self.over_steps(self.head.loss(out, target), windows)
         if self.config.action_head == "l1":
             return loss, loss.mean().item()
-        taken = (self.head.action(out) - target).abs().mean(dim=-1)
-        return loss, self.over_steps(taken.detach(), windows).mean().item()
+        taken = l1_per_step(self.head.action(out).detach(), target)
+        return loss, self.over_steps(taken, windows).mean().item()
 
     def over_steps(self, per_step: Tensor, windows: Windows) -> Tensor:
         """(B, H - 1) -> (B,): the mean over steps, with ``changepoint_weight`` on the changepoint frames."""
